@@ -1,0 +1,10 @@
+"""heave-gym: a heave-compensated redundant hydraulic manipulator on a wave-driven base.
+
+Implements "Tool-Point Control for a Redundant Heave Compensated Hydraulic Manipulator"
+(see ``shared/DESIGN.md`` of the project for the model and its corrections to the paper).
+"""
+
+from heave_gym.config import Config, ConfigError, default_config_path, load_config
+
+__all__ = ["Config", "ConfigError", "default_config_path", "load_config"]
+__version__ = "0.1.0"

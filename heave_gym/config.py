@@ -1,0 +1,306 @@
+"""The parameter file: one YAML file, every value in SI units with its unit and source.
+
+The default file is ``heave_gym/params.yaml``. Each leaf is a mapping::
+
+    L1: {value: 0.93, unit: m, source: "paper, Table (link length)", gt: 0.0}
+
+with ``value``, ``unit`` and ``source`` required, and optional bounds ``min``/``max``
+(inclusive), ``gt``/``lt`` (exclusive) and ``choices`` (for strings). The default file is
+also the schema: a user file or an override may only name keys it has, and each value must
+have the default's type (a float field takes ints; a list keeps its length) and respect its
+bounds. Anything else raises :class:`ConfigError` naming the key path.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator, Mapping
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+__all__ = [
+    "Config",
+    "ConfigError",
+    "check_rates",
+    "default_config_path",
+    "load_config",
+    "steps_per",
+]
+
+_LEAF_KEYS = {"value", "unit", "source", "min", "max", "gt", "lt", "choices"}
+_BOUND_KEYS = ("min", "max", "gt", "lt")
+
+
+class ConfigError(ValueError):
+    """A parameter file or override is malformed; the message names the key path."""
+
+
+def default_config_path() -> Path:
+    """Path of the packaged default parameter file."""
+    return Path(str(resources.files("heave_gym").joinpath("params.yaml")))
+
+
+def _is_leaf(node: Any) -> bool:
+    return isinstance(node, Mapping) and "value" in node
+
+
+def _type_name(value: Any) -> str:
+    return type(value).__name__
+
+
+def _coerce(path: str, value: Any, default: Any) -> Any:
+    """Return ``value`` converted to the type of ``default`` or raise ConfigError."""
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise ConfigError(f"{path}: expected true/false, got {_type_name(value)} {value!r}")
+        return value
+    if isinstance(default, float | int):
+        return _coerce_number(path, value, want_int=isinstance(default, int))
+    if isinstance(default, str):
+        if not isinstance(value, str):
+            raise ConfigError(f"{path}: expected a string, got {_type_name(value)} {value!r}")
+        return value
+    if isinstance(default, list | tuple):
+        if not isinstance(value, list | tuple):
+            raise ConfigError(f"{path}: expected a list of {len(default)}, got {value!r}")
+        if len(value) != len(default):
+            raise ConfigError(f"{path}: expected a list of {len(default)} values, got {len(value)}")
+        return tuple(
+            _coerce(f"{path}[{i}]", v, d)
+            for i, (v, d) in enumerate(zip(value, default, strict=True))
+        )
+    raise ConfigError(f"{path}: unsupported default type {_type_name(default)}")
+
+
+def _coerce_number(path: str, value: Any, want_int: bool) -> float | int:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        hint = ""
+        if isinstance(value, str):
+            hint = " (YAML reads 1e-4 as a string: write 1.0e-4)"
+        raise ConfigError(f"{path}: expected a number, got {_type_name(value)} {value!r}{hint}")
+    if want_int:
+        if isinstance(value, float) and not value.is_integer():
+            raise ConfigError(f"{path}: expected an integer, got {value!r}")
+        return int(value)
+    if not math.isfinite(value):
+        raise ConfigError(f"{path}: value must be finite, got {value!r}")
+    return float(value)
+
+
+def _check_bounds(path: str, value: Any, spec: Mapping[str, Any]) -> None:
+    if isinstance(value, tuple):
+        for i, v in enumerate(value):
+            _check_bounds(f"{path}[{i}]", v, spec)
+        return
+    if "choices" in spec and value not in spec["choices"]:
+        raise ConfigError(f"{path}: {value!r} is not one of {list(spec['choices'])}")
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return
+    tests = {
+        "min": (lambda v, b: v >= b, ">="),
+        "max": (lambda v, b: v <= b, "<="),
+        "gt": (lambda v, b: v > b, ">"),
+        "lt": (lambda v, b: v < b, "<"),
+    }
+    for key in _BOUND_KEYS:
+        if key in spec:
+            ok, symbol = tests[key]
+            if not ok(value, spec[key]):
+                raise ConfigError(f"{path}: {value!r} out of range (must be {symbol} {spec[key]})")
+
+
+def _parse_schema(node: Any, path: str, meta: dict[str, dict], values: dict) -> None:
+    """Walk the default file, filling ``meta`` (path -> leaf spec) and nested ``values``."""
+    if not isinstance(node, Mapping):
+        raise ConfigError(f"{path or '<root>'}: expected a mapping of sections")
+    for key, child in node.items():
+        sub = f"{path}.{key}" if path else str(key)
+        if _is_leaf(child):
+            extra = set(child) - _LEAF_KEYS
+            missing = {"unit", "source"} - set(child)
+            if extra or missing:
+                raise ConfigError(
+                    f"{sub}: leaf keys {sorted(extra)} unknown, {sorted(missing)} missing"
+                )
+            value = child["value"]
+            if isinstance(value, list):
+                value = tuple(value)
+            meta[sub] = dict(child, value=value)
+            _check_bounds(sub, _coerce(sub, value, value), child)
+            values[key] = _coerce(sub, value, value)
+        else:
+            values[key] = {}
+            _parse_schema(child, sub, meta, values[key])
+
+
+def _apply(node: Any, path: str, meta: dict[str, dict], values: dict) -> None:
+    """Merge a user tree (plain values or leaf mappings, dotted keys allowed) into ``values``."""
+    if not isinstance(node, Mapping):
+        raise ConfigError(f"{path or '<root>'}: expected a mapping, got {_type_name(node)}")
+    for raw_key, child in node.items():
+        if not isinstance(raw_key, str):
+            raise ConfigError(f"{path or '<root>'}: key {raw_key!r} is not a string")
+        head, _, rest = raw_key.partition(".")
+        if rest:
+            child, raw_key = {rest: child}, head
+        sub = f"{path}.{raw_key}" if path else raw_key
+        if raw_key not in values:
+            known = ", ".join(sorted(values))
+            raise ConfigError(f"{sub}: unknown key (known here: {known})")
+        if sub in meta:
+            given = child["value"] if _is_leaf(child) else child
+            if _is_leaf(child) and set(child) - _LEAF_KEYS:
+                raise ConfigError(f"{sub}: unknown leaf keys {sorted(set(child) - _LEAF_KEYS)}")
+            value = _coerce(sub, given, meta[sub]["value"])
+            _check_bounds(sub, value, meta[sub])
+            values[raw_key] = value
+        else:
+            _apply(child, sub, meta, values[raw_key])
+
+
+def _read_yaml(path: Path) -> Any:
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read parameter file ({exc.strerror})") from exc
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({exc})") from exc
+
+
+class Config(Mapping[str, Any]):
+    """Immutable view of a validated parameter tree.
+
+    ``cfg["waves.hs"]`` and ``cfg.waves.hs`` both give a value; a section gives a ``Config``.
+    ``cfg.unit("waves.hs")`` and ``cfg.source("waves.hs")`` give the leaf's metadata.
+    """
+
+    __slots__ = ("_meta", "_prefix", "_values")
+
+    def __init__(self, values: dict, meta: dict[str, dict], prefix: str = "") -> None:
+        self._values = values
+        self._meta = meta
+        self._prefix = prefix
+
+    def _wrap(self, key: str, node: Any) -> Any:
+        if isinstance(node, dict):
+            return Config(node, self._meta, f"{self._prefix}{key}.")
+        return node
+
+    def __getitem__(self, key: str) -> Any:
+        node: Any = self._values
+        walked = ""
+        for part in key.split("."):
+            if not isinstance(node, dict) or part not in node:
+                raise KeyError(f"{self._prefix}{walked}{part}")
+            node = node[part]
+            walked += part + "."
+        return self._wrap(key, node)
+
+    def __getattr__(self, name: str) -> Any:
+        try:
+            return self[name]
+        except KeyError as exc:
+            raise AttributeError(str(exc)) from None
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._values)
+
+    def __len__(self) -> int:
+        return len(self._values)
+
+    def __repr__(self) -> str:
+        return f"Config({self.to_dict()!r})"
+
+    def unit(self, key: str) -> str:
+        """Unit string of the leaf ``key`` (relative to this section)."""
+        return str(self._meta[self._prefix + key]["unit"])
+
+    def source(self, key: str) -> str:
+        """Source of the leaf ``key``: the paper's table or "assumed: <reason>"."""
+        return str(self._meta[self._prefix + key]["source"])
+
+    def to_dict(self) -> dict:
+        """Plain nested dict of values (tuples as lists), e.g. to save with results."""
+
+        def plain(node: Any) -> Any:
+            if isinstance(node, dict):
+                return {k: plain(v) for k, v in node.items()}
+            return list(node) if isinstance(node, tuple) else node
+
+        return plain(self._values)
+
+    def flat(self) -> dict[str, Any]:
+        """Mapping of full dotted key path to value for every leaf under this section."""
+        out: dict[str, Any] = {}
+
+        def walk(node: dict, path: str) -> None:
+            for k, v in node.items():
+                if isinstance(v, dict):
+                    walk(v, f"{path}{k}.")
+                else:
+                    out[path + k] = v
+
+        walk(self._values, self._prefix)
+        return out
+
+    def replace(self, overrides: Mapping[str, Any]) -> Config:
+        """A new Config with ``overrides`` applied (only for a root Config)."""
+        if self._prefix:
+            raise ConfigError(f"{self._prefix[:-1]}: overrides apply to the root Config")
+        values = _deep_copy(self._values)
+        _apply(overrides, "", self._meta, values)
+        return Config(values, self._meta)
+
+
+def _deep_copy(node: dict) -> dict:
+    return {k: _deep_copy(v) if isinstance(v, dict) else v for k, v in node.items()}
+
+
+def load_config(
+    path: str | Path | None = None, overrides: Mapping[str, Any] | None = None
+) -> Config:
+    """Load the default parameters, then a user file at ``path``, then ``overrides``.
+
+    A user file may be complete or partial and may give leaves as plain values or as
+    ``{value: ..., unit: ..., source: ...}`` mappings. ``overrides`` is a nested dict or
+    uses dotted keys (``{"waves.hs": 0.1}``).
+    """
+    meta: dict[str, dict] = {}
+    values: dict = {}
+    _parse_schema(_read_yaml(default_config_path()), "", meta, values)
+    if path is not None:
+        user = _read_yaml(Path(path))
+        if user is not None:
+            try:
+                _apply(user, "", meta, values)
+            except ConfigError as exc:
+                raise ConfigError(f"{path}: {exc}") from None
+    if overrides is not None:
+        _apply(overrides, "", meta, values)
+    config = Config(values, meta)
+    check_rates(config)
+    return config
+
+
+def steps_per(outer: float, inner: float, outer_key: str, inner_key: str) -> int:
+    """Integer ratio ``outer / inner`` of two periods, or ConfigError quoting both."""
+    ratio = outer / inner
+    n = round(ratio)
+    if n < 1 or abs(ratio - n) > 1e-9 * max(1.0, ratio):
+        raise ConfigError(
+            f"{outer_key} = {outer!r} s must be an integer multiple of {inner_key} = {inner!r} s"
+        )
+    return n
+
+
+def check_rates(config: Config) -> None:
+    """The controller period is a multiple of the physics step, the agent period of the
+    controller period (dm_control's explicit rates)."""
+    sim = config.sim
+    steps_per(sim.dt_ctrl, sim.dt_phys, "sim.dt_ctrl", "sim.dt_phys")
+    steps_per(sim.dt_agent, sim.dt_ctrl, "sim.dt_agent", "sim.dt_ctrl")
