@@ -9,3 +9,133 @@ sim:
   dt_ctrl: {value: 1.0e-3, unit: s, source: "assumed: 1 kHz controller, as usual for servo-hydraulic motion control", gt: 0.0, max: 0.1}
   dt_agent: {value: 0.02, unit: s, source: "assumed: 50 Hz agent period (DESIGN.md)", gt: 0.0, max: 1.0}
   episode_duration: {value: 60.0, unit: s, source: "assumed: long enough for many wave periods at lab scale", gt: 0.0}
+
+# --- base motion: waves and the platform envelope (issue 2; owner: waves.py) ---
+waves:
+  kind: {value: mpm, unit: "-", source: "paper, section 3.1 (Modified Pierson-Moskowitz sea); jonswap, sinusoid and csv per DESIGN.md", choices: [mpm, jonswap, sinusoid, csv]}
+  preset: {value: moderate, unit: "-", source: "assumed: the default sea state for mpm/jonswap", choices: [calm, moderate, rough]}
+  # Full-scale sea states, Froude-scaled 1:scale to the lab (lengths / λ, times / √λ).
+  # Lab scale at λ = 25 (waves.seastate_summary; MPM, 99 % band, pitch_scale 0.5):
+  #   calm      Hs 0.040 m, T1 1.10 s, Tp 1.43 s; std h 10 mm, ḣ 0.059 m/s, φ 0.8 deg
+  #   moderate  Hs 0.100 m, T1 1.50 s, Tp 1.94 s; std h 25 mm, ḣ 0.109 m/s, φ 1.0 deg
+  #   rough     Hs 0.140 m, T1 1.70 s, Tp 2.20 s; std h 35 mm, ḣ 0.135 m/s, φ 1.1 deg
+  presets:
+    calm:
+      hs: {value: 1.0, unit: m, source: "assumed: full-scale significant wave height H_1/3; WMO sea state 3 (slight, 0.5-1.25 m)", gt: 0.0}
+      t1: {value: 5.5, unit: s, source: "assumed: full-scale mean period T1 of a short, young sea", gt: 0.0}
+      scale: {value: 25.0, unit: "-", source: "assumed: Froude scale λ: the 1.8 m lab manipulator as a 1:25 model of a ~45 m offshore crane", min: 1.0}
+    moderate:
+      hs: {value: 2.5, unit: m, source: "assumed: full-scale H_1/3; WMO sea state 4 (moderate, 1.25-2.5 m), a common crane-operation limit", gt: 0.0}
+      t1: {value: 7.5, unit: s, source: "assumed: full-scale mean period T1, typical North Sea for this H_1/3", gt: 0.0}
+      scale: {value: 25.0, unit: "-", source: "assumed: Froude scale λ, the same model for every preset", min: 1.0}
+    rough:
+      hs: {value: 3.5, unit: m, source: "assumed: full-scale H_1/3; WMO sea state 5 (rough, 2.5-4 m)", gt: 0.0}
+      t1: {value: 8.5, unit: s, source: "assumed: full-scale mean period T1, typical North Sea for this H_1/3", gt: 0.0}
+      scale: {value: 25.0, unit: "-", source: "assumed: Froude scale λ, the same model for every preset", min: 1.0}
+  n_components: {value: 100, unit: "-", source: "assumed: N of (27)-(28); random frequencies in 100 bins do not repeat within an episode", min: 1}
+  band_energy: {value: 0.99, unit: "-", source: "assumed: fraction of m0 inside the synthesis band, tails split equally (about 0.75-4 ω_p for MPM)", gt: 0.5, lt: 1.0}
+  ramp_time: {value: 5.0, unit: s, source: "assumed: quintic ramp-in at the episode start, about 3 lab-scale wave periods", min: 0.0}
+  pitch_scale: {value: 0.5, unit: "-", source: "assumed: pitch = pitch_scale · ζ̇/c_p (c_p = g/ω_p, a wave-slope estimate): a vessel pitches about half the wave slope", min: 0.0}
+  envelope_sigmas: {value: 4.0, unit: "-", source: "assumed: down-scale so that this many standard deviations of h, ḣ, ḧ, φ, φ̇, φ̈ fit the platform envelope", gt: 0.0}
+  jonswap_gamma: {value: 3.3, unit: "-", source: "assumed: JONSWAP peak enhancement, the usual North Sea value", min: 1.0, max: 10.0}
+  csv_path: {value: "", unit: "-", source: "assumed: recorded motion for kind csv (header t,h,phi in s, m, rad or t,h,phi_deg); empty: none"}
+  sinusoid:
+    heave_amplitude: {value: 0.05, unit: m, source: "assumed: sinusoid source (tests, frequency sweeps)", min: 0.0}
+    heave_frequency: {value: 0.5, unit: Hz, source: "assumed: near the moderate preset's peak (Tp 1.9 s)", gt: 0.0}
+    heave_phase: {value: 0.0, unit: rad, source: "assumed: h = A cos(2π f t + phase)"}
+    pitch_amplitude: {value: 0.035, unit: rad, source: "assumed: 2 deg", min: 0.0}
+    pitch_frequency: {value: 0.5, unit: Hz, source: "assumed: same as heave", gt: 0.0}
+    pitch_phase: {value: 1.5707963267948966, unit: rad, source: "assumed: pitch leads heave by 90 deg, as φ ∝ ζ̇ in the sea sources"}
+
+platform:
+  heave_max: {value: 0.15, unit: m, source: "assumed: lab Stewart platform heave envelope ±0.15 m", gt: 0.0}
+  heave_rate_max: {value: 0.6, unit: m/s, source: "assumed: platform heave speed limit", gt: 0.0}
+  heave_accel_max: {value: 6.0, unit: m/s^2, source: "assumed: platform heave acceleration limit, about 0.6 g", gt: 0.0}
+  pitch_max: {value: 0.17453292519943295, unit: rad, source: "assumed: platform pitch envelope ±10 deg", gt: 0.0}
+  pitch_rate_max: {value: 0.5235987755982988, unit: rad/s, source: "assumed: platform pitch rate limit, 30 deg/s", gt: 0.0}
+  pitch_accel_max: {value: 5.235987755982989, unit: rad/s^2, source: "assumed: platform pitch acceleration limit, 300 deg/s^2", gt: 0.0}
+
+# --- mechanics: links, bodies, cylinder mounts and strokes (issue 3; owner: dynamics.py) ---
+manipulator:
+  L1: {value: 0.93, unit: m, source: "paper, Table (link length L1, joint 1 to the knuckle)", gt: 0.0}
+  L2: {value: 0.88, unit: m, source: "paper, Table (link length L2, knuckle to the tool point at q3 = 0)", gt: 0.0}
+  R1: {value: 0.28, unit: m, source: "paper, Table (R1 of (18): joint 1 to cylinder 1's boom lug)", gt: 0.0}
+  R2: {value: 0.10, unit: m, source: "paper, Table (R2 of (18): knuckle to cylinder 2's outer-boom lug)", gt: 0.0}
+  q_min: {value: [1.1, 0.98, 0.0], unit: "rad, rad, m", source: "paper, Table (joint limits y^L)"}
+  q_max: {value: [2.7, 2.2, 0.2], unit: "rad, rad, m", source: "paper, Table (joint limits y^U)"}
+  qd_min: {value: [-0.6, -0.6, -0.3], unit: "rad/s, rad/s, m/s", source: "assumed: joint speed limits v^L of (11); about 0.12, 0.05 and 0.3 m/s of piston speed at the lever arms"}
+  qd_max: {value: [0.6, 0.6, 0.3], unit: "rad/s, rad/s, m/s", source: "assumed: joint speed limits v^U of (11), symmetric to qd_min"}
+  e: {value: 0.3, unit: m, source: "assumed: joint 1 (point A) sits 0.3 m behind the platform's pitch centre, eq (32), on a ~1 m top plate"}
+  g: {value: 9.81, unit: m/s^2, source: "assumed: standard gravity", min: 0.0}
+  m_inner: {value: 20.0, unit: kg, source: "assumed: 0.93 m steel box boom (~12 kg) + lugs + knuckle + cylinder 2 and half of cylinder 1 lumped in", min: 0.0}
+  c_inner: {value: 0.50, unit: m, source: "assumed: inner boom COM on its axis, a little past mid-length (knuckle hardware)"}
+  I_inner: {value: 1.5, unit: kg m^2, source: "assumed: inner boom inertia about its COM, ~ m L1^2 / 12 (slender beam)", min: 0.0}
+  m_outer: {value: 12.0, unit: kg, source: "assumed: outer boom (telescope's outer tube, knuckle lug) + cylinder 3 lumped in", min: 0.0}
+  c_outer: {value: 0.40, unit: m, source: "assumed: outer boom COM on its axis, 0.40 m from the knuckle"}
+  I_outer: {value: 0.8, unit: kg m^2, source: "assumed: outer boom inertia about its COM, ~ m L2^2 / 12", min: 0.0}
+  m_tele: {value: 5.0, unit: kg, source: "assumed: telescopic extension, ~0.7 m inner tube", min: 0.0}
+  c_tele: {value: 0.55, unit: m, source: "assumed: extension COM at c_tele + q3 from the knuckle (0.33 m behind its tip)"}
+  I_tele: {value: 0.2, unit: kg m^2, source: "assumed: extension inertia about its COM, ~ m (0.7 m)^2 / 12", min: 0.0}
+  m_payload: {value: 15.0, unit: kg, source: "assumed: lab payload, a point mass at the tool point (1)-(2)", min: 0.0}
+  cyl1_base: {value: [0.78, 0.05], unit: m, source: "assumed: cylinder 1's base lug in {b}, 0.78 m ahead of and 0.05 m above joint 1; sized by scripts/mechanics_design.py (lever >= 0.68 R1, dead length >= 0.14 m)"}
+  cyl1_bracket: {value: -0.5, unit: rad, source: "assumed: cylinder 1's boom lug at R1 from joint 1, 0.5 rad below the boom axis (a 0.13 m deep bracket); centres the lever-arm curve on the q1 range"}
+  cyl2_mount: {value: [-0.36, -0.09], unit: m, source: "assumed: cylinder 2's inner-boom lug in the inner boom's frame from the knuckle: 0.36 m back, 0.09 m under the axis (clears the boom)"}
+  cyl2_bracket: {value: 0.05, unit: rad, source: "assumed: cylinder 2's outer-boom lug at R2 from the knuckle, 0.05 rad off the outer boom axis: equal lever arms (0.082 m) at both q2 limits"}
+  cyl3_length_at_zero: {value: 0.363, unit: m, source: "assumed: telescope cylinder (in line with the extension) length at q3 = 0: closed length + 3 mm", gt: 0.0}
+  cyl_closed_length: {value: [0.556, 0.302, 0.360], unit: m, source: "assumed: fully retracted pin-to-pin lengths, 3 mm short of the lengths at the retracting joint limits"}
+  cyl_stroke: {value: [0.408, 0.121, 0.206], unit: m, source: "assumed: strokes covering the joint ranges with ~3 mm to spare at both ends"}
+
+# --- hydraulics: cylinders' areas and volumes, valves, supply, friction, end stops (issue 3) ---
+# Per-cylinder lists are [boom (joint 1), knuckle (joint 2), telescope (joint 3)]. Pressures
+# are absolute. Stability bounds against sim.dt_phys: heave_gym/hydraulics.py docstring.
+hydraulics:
+  supply_pressure: {value: 1.0e+7, unit: Pa, source: "assumed: 100 bar lab power unit; boom holding pressure ~30-65 % of it for 0-6 kN loads", gt: 0.0}
+  tank_pressure: {value: 2.0e+5, unit: Pa, source: "assumed: return line with filter back-pressure, ~1 bar above atmosphere (absolute)", gt: 0.0}
+  bulk_modulus: {value: 8.0e+8, unit: Pa, source: "assumed: mineral oil ~1.5 GPa lowered by hose compliance and entrained air", gt: 0.0}
+  cylinder:
+    bore_diameter: {value: [0.040, 0.040, 0.025], unit: m, source: "assumed: lab-crane cylinders; 40 mm bore gives ~12 kN push for the few-kN boom loads", gt: 0.0}
+    rod_diameter: {value: [0.020, 0.020, 0.012], unit: m, source: "assumed: thin rods (area ratio ~0.75) keep holding pressures inside 20-70 % of supply", gt: 0.0}
+    dead_volume_a: {value: [1.2e-4, 1.4e-4, 8.0e-5], unit: m^3, source: "assumed: 1.5-2.5 m of 3/8 in or 1/4 in hose plus end-cap and manifold volume", gt: 0.0}
+    dead_volume_b: {value: [1.2e-4, 1.4e-4, 8.0e-5], unit: m^3, source: "assumed: same hose runs as chamber A", gt: 0.0}
+    leakage_coefficient: {value: [1.0e-13, 1.0e-13, 5.0e-14], unit: m^3/(s Pa), source: "assumed: worn-in piston seals, ~0.006 L/min at 10 bar", min: 0.0}
+  valve:
+    nominal_flow: {value: [3.3333333e-4, 1.6666667e-4, 1.6666667e-4], unit: m^3/s, source: "assumed: 20/10/10 L/min servo valves, >= 1.5x the flow for 0.5 rad/s and 0.2 m/s", gt: 0.0}
+    nominal_pressure_drop: {value: 3.5e+6, unit: Pa, source: "assumed: catalogue rating at 70 bar valve drop, i.e. 35 bar per metering edge (eq 20)", gt: 0.0}
+    bandwidth: {value: [50.0, 60.0, 60.0], unit: Hz, source: "assumed: servo-proportional valves, natural frequency of the spool model", gt: 0.0}
+    damping: {value: [0.7, 0.7, 0.7], unit: "1", source: "assumed: typical spool damping ratio", gt: 0.0, max: 1.0}
+    laminar_pressure: {value: 2.0e+5, unit: Pa, source: "assumed: laminar-turbulent transition ~2 bar; keeps the laminar slope explicit-stable", gt: 0.0}
+    feedforward_min_drop: {value: 1.0e+6, unit: Pa, source: "assumed: guard of the feed-forward inverse (22) as the edge drop goes to 0", gt: 0.0}
+  friction:
+    coulomb: {value: [150.0, 150.0, 50.0], unit: N, source: "assumed: seal friction ~1 % of the maximum cylinder force", min: 0.0}
+    static: {value: [200.0, 200.0, 70.0], unit: N, source: "assumed: breakaway ~1.3x Coulomb (used only when stribeck is true)", min: 0.0}
+    stribeck: {value: false, unit: "1", source: "assumed: Stribeck peak off by default (smooth Coulomb + viscous)"}
+    stribeck_velocity: {value: [0.01, 0.01, 0.01], unit: m/s, source: "assumed: typical Stribeck velocity of hydraulic seals", gt: 0.0}
+    viscous: {value: [1000.0, 1000.0, 300.0], unit: N s/m, source: "assumed: ~100 N at 0.1 m/s", min: 0.0}
+    smoothing_velocity: {value: [2.0e-3, 2.0e-3, 5.0e-3], unit: m/s, source: "assumed: smooth-sign width; slope F/v_eps stays explicit-stable with min_reflected_mass", gt: 0.0}
+  end_stop:
+    stiffness: {value: [1.0e+7, 1.0e+7, 5.0e+6], unit: N/m, source: "assumed: ~1 mm penetration under full hydraulic force", gt: 0.0}
+    damping: {value: [3.0e+4, 3.0e+4, 5.0e+3], unit: N s/m, source: "assumed: damping ratio ~0.5 at min_reflected_mass", min: 0.0}
+    damping_ramp: {value: 2.0e-4, unit: m, source: "assumed: penetration over which the stop damping ramps in (force continuous at contact)", gt: 0.0}
+  limits:
+    relief_pressure: {value: 1.3e+7, unit: Pa, source: "assumed: cylinder port relief 30 % above supply", gt: 0.0}
+    floor_pressure: {value: 1.0e+5, unit: Pa, source: "assumed: anti-cavitation check valves from the return line crack 1 bar below it", gt: 0.0}
+    relief_gain: {value: [4.0e-10, 4.0e-10, 3.0e-10], unit: m^3/(s Pa), source: "assumed: ~20 L/min per bar of override, limited by |lambda| dt_phys < 2", gt: 0.0}
+    cavitation_gain: {value: [4.0e-10, 4.0e-10, 3.0e-10], unit: m^3/(s Pa), source: "assumed: anti-cavitation check valve, limited like the relief gain", gt: 0.0}
+    ramp_width: {value: 5.0e+4, unit: Pa, source: "assumed: 0.5 bar C1 transition of relief and anti-cavitation opening", gt: 0.0}
+    guard_band: {value: 1.0e+6, unit: Pa, source: "assumed: integrator clamp 10 bar outside [floor, relief], beyond the ODE's own overshoot Q/G", gt: 0.0}
+  check:
+    min_reflected_mass: {value: [100.0, 100.0, 5.0], unit: kg, source: "assumed: lower bound of the mass the mechanics reflects to each cylinder; the stability bounds use it", gt: 0.0}
+
+# --- sensors: encoders, potentiometer, pressure transducers, motion reference unit (issue 3) ---
+# Sampled once per controller tick (sim.dt_ctrl); noise from the caller's seeded generator.
+sensors:
+  clean: {value: false, unit: "1", source: "assumed: realistic sensors by default; true gives exact values and true velocities"}
+  encoder_resolution: {value: [9.5873799e-5, 9.5873799e-5], unit: rad, source: "assumed: 16-bit absolute encoders on joints 1 and 2 (2 pi / 2^16)", gt: 0.0}
+  potentiometer_noise: {value: 2.0e-5, unit: m, source: "assumed: telescope potentiometer read by a 16-bit ADC, ~0.01 % of its 0.2 m range", min: 0.0}
+  pressure_noise: {value: 1.0e+4, unit: Pa, source: "assumed: 250 bar transducers, 0.04 % of full scale noise", min: 0.0}
+  mru_heave_noise: {value: 1.0e-3, unit: m, source: "assumed: lab MRU heave noise of 1 mm", min: 0.0}
+  mru_heave_rate_noise: {value: 3.0e-3, unit: m/s, source: "assumed: lab MRU heave-rate noise", min: 0.0}
+  mru_pitch_noise: {value: 5.0e-4, unit: rad, source: "assumed: MRU pitch noise ~0.03 deg", min: 0.0}
+  mru_pitch_rate_noise: {value: 1.0e-3, unit: rad/s, source: "assumed: MRU angular-rate noise", min: 0.0}
+  mru_latency: {value: 5, unit: ticks, source: "assumed: 5 ms MRU filtering and transport delay at 1 kHz", min: 0, max: 1000}
+  velocity_cutoff: {value: [20.0, 20.0, 20.0], unit: Hz, source: "assumed: low-pass of the differenced positions, well above the 0.1-1 Hz wave motion", gt: 0.0}
