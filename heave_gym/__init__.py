@@ -5,6 +5,7 @@ Implements "Tool-Point Control for a Redundant Heave Compensated Hydraulic Manip
 """
 
 from heave_gym.config import Config, ConfigError, default_config_path, load_config
+from heave_gym.dynamics import Manipulator
 
-__all__ = ["Config", "ConfigError", "default_config_path", "load_config"]
+__all__ = ["Config", "ConfigError", "Manipulator", "default_config_path", "load_config"]
 __version__ = "0.1.0"
