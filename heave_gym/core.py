@@ -1,0 +1,313 @@
+"""The compiled core: plant state layout, right-hand side and the fixed-step integrator.
+
+Everything here is a pure numba kernel (gymnax style): arrays and packed parameters in, arrays
+out, no globals but index constants, a leading batch dimension. One call advances every
+environment of a batch by a whole number of controller ticks, each made of ``n_sub`` physics
+steps of classical RK4, with no Python in between.
+
+Plant state ``x`` (one row per environment, float64):
+
+===========  =====  =====================================  ======
+slice        name   quantity                               unit
+===========  =====  =====================================  ======
+0:3          q      joint positions q1, q2 (rad), q3 (m)   rad, m
+3:6          qd     joint velocities                       rad/s, m/s
+6:9          pA     piston-side chamber pressures          Pa
+9:12         pB     rod-side chamber pressures             Pa
+12:15        s      valve spool positions (normalised)     1
+15:18        sd     valve spool velocities                 1/s
+===========  =====  =====================================  ======
+
+Base motion enters as a table of ``(h, ḣ, ḧ, φ, φ̇, φ̈)`` at the controller ticks (from
+:mod:`heave_gym.waves`); inside a tick the integrator evaluates it by quintic Hermite
+interpolation of (value, rate, acceleration) at both ends, which is exact to O((ωΔt)⁶).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import prange
+
+from heave_gym._jit import entry, entry_parallel, kernel
+from heave_gym.dynamics import cylinder_kernel, mass_bias_kernel
+from heave_gym.hydraulics import clamp_pressure, cylinder_rates, spool_rates
+from heave_gym.kinematics import MECH_L_CLOSED
+
+IQ, IQD, IPA, IPB, IS, ISD = 0, 3, 6, 9, 12, 15
+NX = 18
+STATE_NAMES = (
+    *(f"q{i}" for i in (1, 2, 3)),
+    *(f"qd{i}" for i in (1, 2, 3)),
+    *(f"pA{i}" for i in (1, 2, 3)),
+    *(f"pB{i}" for i in (1, 2, 3)),
+    *(f"spool{i}" for i in (1, 2, 3)),
+    *(f"spool_rate{i}" for i in (1, 2, 3)),
+)
+
+
+@kernel
+def hermite5(
+    s: float, span: float, f0: float, d0: float, a0: float, f1: float, d1: float, a1: float
+) -> tuple[float, float, float]:
+    """Quintic Hermite interpolant on [0, span] at fraction ``s``: value, rate, acceleration."""
+    s2 = s * s
+    s3 = s2 * s
+    s4 = s3 * s
+    s5 = s4 * s
+    h0 = 1.0 - 10.0 * s3 + 15.0 * s4 - 6.0 * s5
+    h1 = s - 6.0 * s3 + 8.0 * s4 - 3.0 * s5
+    h2 = 0.5 * s2 - 1.5 * s3 + 1.5 * s4 - 0.5 * s5
+    h3 = 0.5 * s3 - s4 + 0.5 * s5
+    h4 = -4.0 * s3 + 7.0 * s4 - 3.0 * s5
+    g0 = -30.0 * s2 + 60.0 * s3 - 30.0 * s4
+    g1 = 1.0 - 18.0 * s2 + 32.0 * s3 - 15.0 * s4
+    g2 = s - 4.5 * s2 + 6.0 * s3 - 2.5 * s4
+    g3 = 1.5 * s2 - 4.0 * s3 + 2.5 * s4
+    g4 = -12.0 * s2 + 28.0 * s3 - 15.0 * s4
+    k0 = -60.0 * s + 180.0 * s2 - 120.0 * s3
+    k1 = -36.0 * s + 96.0 * s2 - 60.0 * s3
+    k2 = 1.0 - 9.0 * s + 18.0 * s2 - 10.0 * s3
+    k3 = 3.0 * s - 12.0 * s2 + 10.0 * s3
+    k4 = -24.0 * s + 84.0 * s2 - 60.0 * s3
+    sp2 = span * span
+    df = f1 - f0
+    f = f0 + (1.0 - h0) * df + span * (h1 * d0 + h4 * d1) + sp2 * (h2 * a0 + h3 * a1)
+    fd = -g0 * df / span + g1 * d0 + g4 * d1 + span * (g2 * a0 + g3 * a1)
+    fdd = -k0 * df / sp2 + (k1 * d0 + k4 * d1) / span + k2 * a0 + k3 * a1
+    return f, fd, fdd
+
+
+@kernel
+def base_at(table: np.ndarray, k: int, s: float, dt_ctrl: float, out: np.ndarray) -> None:
+    """Base motion ``out[6]`` at fraction ``s`` of tick ``k`` of a tick table ``(n+1, 6)``."""
+    for j in (0, 3):
+        f, fd, fdd = hermite5(
+            s,
+            dt_ctrl,
+            table[k, j],
+            table[k, j + 1],
+            table[k, j + 2],
+            table[k + 1, j],
+            table[k + 1, j + 1],
+            table[k + 1, j + 2],
+        )
+        out[j] = f
+        out[j + 1] = fd
+        out[j + 2] = fdd
+
+
+@kernel
+def solve3(m: np.ndarray, r: np.ndarray, out: np.ndarray) -> None:
+    """Solve the 3x3 system ``m out = r`` by the adjugate (M is SPD, well conditioned)."""
+    c00 = m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1]
+    c01 = m[1, 2] * m[2, 0] - m[1, 0] * m[2, 2]
+    c02 = m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]
+    c10 = m[0, 2] * m[2, 1] - m[0, 1] * m[2, 2]
+    c11 = m[0, 0] * m[2, 2] - m[0, 2] * m[2, 0]
+    c12 = m[0, 1] * m[2, 0] - m[0, 0] * m[2, 1]
+    c20 = m[0, 1] * m[1, 2] - m[0, 2] * m[1, 1]
+    c21 = m[0, 2] * m[1, 0] - m[0, 0] * m[1, 2]
+    c22 = m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]
+    inv_det = 1.0 / (m[0, 0] * c00 + m[0, 1] * c01 + m[0, 2] * c02)
+    out[0] = (c00 * r[0] + c10 * r[1] + c20 * r[2]) * inv_det
+    out[1] = (c01 * r[0] + c11 * r[1] + c21 * r[2]) * inv_det
+    out[2] = (c02 * r[0] + c12 * r[1] + c22 * r[2]) * inv_det
+
+
+class Workspace(NamedTuple):
+    """Scratch arrays of one environment, allocated once per call, never inside the loop.
+
+    (Slicing in the loop would create array views, each costing a reference count.)
+    """
+
+    k1: np.ndarray
+    k2: np.ndarray
+    k3: np.ndarray
+    k4: np.ndarray
+    xt: np.ndarray
+    base: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    mass: np.ndarray
+    bias: np.ndarray
+    length: np.ndarray
+    c: np.ndarray
+    tau: np.ndarray
+    qdd: np.ndarray
+
+
+@kernel
+def workspace() -> Workspace:
+    """Fresh :class:`Workspace`."""
+    return Workspace(
+        np.empty(NX), np.empty(NX), np.empty(NX), np.empty(NX), np.empty(NX), np.empty(6),
+        np.empty(3), np.empty(3), np.empty((3, 3)), np.empty(3), np.empty(3), np.empty(3),
+        np.empty(3), np.empty(3),
+    )  # fmt: skip
+
+
+@kernel
+def _cylinder(
+    i: int,
+    x: np.ndarray,
+    u: float,
+    mech: np.ndarray,
+    row: np.ndarray,
+    ws: Workspace,
+    dx: np.ndarray,
+) -> None:
+    """Rates of cylinder ``i``'s chambers and spool, and its joint torque into ``ws.tau``."""
+    xp = ws.length[i] - mech[MECH_L_CLOSED + i]
+    xpd = ws.c[i] * x[IQD + i]
+    dpa, dpb, force = cylinder_rates(xp, xpd, x[IPA + i], x[IPB + i], x[IS + i], row)
+    dx[IPA + i] = dpa
+    dx[IPB + i] = dpb
+    ws.tau[i] = ws.c[i] * force
+    ds, dsd = spool_rates(x[IS + i], x[ISD + i], u, row)
+    dx[IS + i] = ds
+    dx[ISD + i] = dsd
+
+
+@kernel
+def plant_rhs(
+    x: np.ndarray,
+    base: np.ndarray,
+    u: np.ndarray,
+    mech: np.ndarray,
+    hyd: tuple[np.ndarray, np.ndarray, np.ndarray],
+    ws: Workspace,
+    dx: np.ndarray,
+) -> None:
+    """Time derivative ``dx`` of the plant state ``x`` for valve commands ``u[3]``.
+
+    Joint torques τ = C(q)ᵀ F (18) from the piston forces, then M(q) q̈ = τ − b(q, q̇, base).
+    ``hyd`` holds the three cylinders' parameter rows.
+    """
+    for i in range(3):
+        ws.q[i] = x[IQ + i]
+        ws.qd[i] = x[IQD + i]
+    cylinder_kernel(ws.q, mech, ws.length, ws.c)
+    _cylinder(0, x, u[0], mech, hyd[0], ws, dx)
+    _cylinder(1, x, u[1], mech, hyd[1], ws, dx)
+    _cylinder(2, x, u[2], mech, hyd[2], ws, dx)
+    mass_bias_kernel(ws.q, ws.qd, base, mech, ws.mass, ws.bias)
+    for i in range(3):
+        ws.tau[i] -= ws.bias[i]
+    solve3(ws.mass, ws.tau, ws.qdd)
+    for i in range(3):
+        dx[IQ + i] = x[IQD + i]
+        dx[IQD + i] = ws.qdd[i]
+
+
+def rhs(
+    x: np.ndarray, base: np.ndarray, u: np.ndarray, mech: np.ndarray, hyd: np.ndarray
+) -> np.ndarray:
+    """Python-callable :func:`plant_rhs` for one environment (reference solvers, tests)."""
+    dx = np.empty(NX)
+    plant_rhs(
+        np.ascontiguousarray(x, dtype=np.float64),
+        np.asarray(base, dtype=np.float64),
+        np.asarray(u, dtype=np.float64),
+        mech,
+        (hyd[0], hyd[1], hyd[2]),
+        workspace(),
+        dx,
+    )
+    return dx
+
+
+@kernel
+def guard_pressures(x: np.ndarray, hyd: tuple[np.ndarray, np.ndarray, np.ndarray]) -> None:
+    """Pressure guard after each full step (:func:`heave_gym.hydraulics.clamp_pressure`)."""
+    for i, row in enumerate(hyd):
+        x[IPA + i] = clamp_pressure(x[IPA + i], row)
+        x[IPB + i] = clamp_pressure(x[IPB + i], row)
+
+
+@kernel
+def rk4_tick(
+    x: np.ndarray,
+    table: np.ndarray,
+    k: int,
+    u: np.ndarray,
+    mech: np.ndarray,
+    hyd: tuple[np.ndarray, np.ndarray, np.ndarray],
+    dt_ctrl: float,
+    n_sub: int,
+    ws: Workspace,
+) -> None:
+    """Advance ``x`` in place over controller tick ``k`` by ``n_sub`` classical RK4 steps."""
+    k1, k2, k3, k4, xt, base = ws.k1, ws.k2, ws.k3, ws.k4, ws.xt, ws.base
+    h = dt_ctrl / n_sub
+    for j in range(n_sub):
+        s0 = j / n_sub
+        base_at(table, k, s0, dt_ctrl, base)
+        plant_rhs(x, base, u, mech, hyd, ws, k1)
+        for i in range(NX):
+            xt[i] = x[i] + 0.5 * h * k1[i]
+        base_at(table, k, s0 + 0.5 / n_sub, dt_ctrl, base)
+        plant_rhs(xt, base, u, mech, hyd, ws, k2)
+        for i in range(NX):
+            xt[i] = x[i] + 0.5 * h * k2[i]
+        plant_rhs(xt, base, u, mech, hyd, ws, k3)
+        for i in range(NX):
+            xt[i] = x[i] + h * k3[i]
+        base_at(table, k, (j + 1.0) / n_sub, dt_ctrl, base)
+        plant_rhs(xt, base, u, mech, hyd, ws, k4)
+        for i in range(NX):
+            x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        guard_pressures(x, hyd)
+
+
+@entry
+def _advance_one(
+    x: np.ndarray,
+    table: np.ndarray,
+    u: np.ndarray,
+    mech: np.ndarray,
+    hyd: np.ndarray,
+    dt_ctrl: float,
+    n_sub: int,
+) -> None:
+    ws = workspace()
+    rows = (hyd[0], hyd[1], hyd[2])
+    uk = np.empty(3)
+    for k in range(u.shape[0]):
+        for i in range(3):
+            uk[i] = u[k, i]
+        rk4_tick(x, table, k, uk, mech, rows, dt_ctrl, n_sub, ws)
+
+
+@entry
+def advance_open_loop(
+    x: np.ndarray,
+    tables: np.ndarray,
+    u: np.ndarray,
+    mech: np.ndarray,
+    hyd: np.ndarray,
+    dt_ctrl: float,
+    n_sub: int,
+) -> None:
+    """Advance a batch in place over ``n = u.shape[1]`` ticks with given valve commands.
+
+    Shapes: x (N, 18); tables (N, n+1, 6); u (N, n, 3); mech (N, MECH_SIZE); hyd (N, 3, N_HYD).
+    """
+    for e in range(x.shape[0]):
+        _advance_one(x[e], tables[e], u[e], mech[e], hyd[e], dt_ctrl, n_sub)
+
+
+@entry_parallel
+def advance_open_loop_parallel(
+    x: np.ndarray,
+    tables: np.ndarray,
+    u: np.ndarray,
+    mech: np.ndarray,
+    hyd: np.ndarray,
+    dt_ctrl: float,
+    n_sub: int,
+) -> None:
+    """:func:`advance_open_loop` with the batch spread over threads (the same numbers)."""
+    for e in prange(x.shape[0]):
+        _advance_one(x[e], tables[e], u[e], mech[e], hyd[e], dt_ctrl, n_sub)

@@ -1,0 +1,146 @@
+"""The physical system of a batch of environments, with named accessors (dm_control's Physics).
+
+:class:`Plant` owns the packed parameters and the state array of :mod:`heave_gym.core` for N
+environments and advances them with one compiled call per agent period. Every accessor
+returns a copy, so what a caller keeps never changes under it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from heave_gym import core
+from heave_gym.config import Config, steps_per
+from heave_gym.dynamics import Manipulator
+from heave_gym.hydraulics import AREA_A, AREA_B, P_SUPPLY, P_TANK, pack_hydraulics
+
+__all__ = ["Plant", "holding_pressures"]
+
+
+def holding_pressures(force: np.ndarray, hyd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Chamber pressures (p_A, p_B) that hold piston forces ``force[3]`` at rest.
+
+    Besides the force balance p_A A_A − p_B A_B = F they satisfy the flow balance of a
+    critically lapped valve about to move, (p_S − p_A)/A_A² = (p_B − p_T)/A_B² (eq (20) on
+    both metering edges at the same speed): the pressures the circuit settles to at rest.
+    With α = A_B/A_A: p_A = (F/A_A + α p_T + α³ p_S)/(1 + α³), p_B = p_T + α² (p_S − p_A).
+    """
+    a_a, a_b = hyd[:, AREA_A], hyd[:, AREA_B]
+    p_s, p_t = hyd[:, P_SUPPLY], hyd[:, P_TANK]
+    alpha = a_b / a_a
+    p_a = (force / a_a + alpha * p_t + alpha**3 * p_s) / (1.0 + alpha**3)
+    p_b = p_t + alpha**2 * (p_s - p_a)
+    return p_a, p_b
+
+
+class Plant:
+    """N copies of the manipulator on its moving base (state layout in :mod:`heave_gym.core`).
+
+    ``mech`` (N, MECH_SIZE) and ``hyd`` (N, 3, N_HYD) default to the configuration's packed
+    parameters for every environment; pass per-environment rows for domain randomisation.
+    """
+
+    def __init__(
+        self,
+        config: Config,
+        n_envs: int = 1,
+        mech: np.ndarray | None = None,
+        hyd: np.ndarray | None = None,
+    ) -> None:
+        if n_envs < 1:
+            raise ValueError(f"n_envs: expected at least 1, got {n_envs}")
+        self.config = config
+        self.manipulator = Manipulator(config)
+        self.n_envs = int(n_envs)
+        self.n_sub = steps_per(config.sim.dt_ctrl, config.sim.dt_phys, "sim.dt_ctrl", "sim.dt_phys")
+        self.dt_ctrl = float(config.sim.dt_ctrl)
+        nominal_hyd = pack_hydraulics(config, self.manipulator.strokes)
+        self.mech = self._rows(mech, self.manipulator.mech, "mech")
+        self.hyd = self._rows(hyd, nominal_hyd, "hyd")
+        self._x = np.zeros((self.n_envs, core.NX))
+
+    def _rows(self, given: np.ndarray | None, nominal: np.ndarray, name: str) -> np.ndarray:
+        if given is None:
+            return np.ascontiguousarray(np.broadcast_to(nominal, (self.n_envs, *nominal.shape)))
+        rows = np.ascontiguousarray(given, dtype=np.float64)
+        if rows.shape != (self.n_envs, *nominal.shape):
+            raise ValueError(
+                f"{name}: expected shape {(self.n_envs, *nominal.shape)}, got {rows.shape}"
+            )
+        return rows
+
+    # --- state -----------------------------------------------------------------------------
+
+    @property
+    def state(self) -> np.ndarray:
+        """Copy of the (N, 18) state array."""
+        return self._x.copy()
+
+    def set_state(self, x: np.ndarray) -> None:
+        """Replace the whole state (shape (N, 18), finite)."""
+        x = np.asarray(x, dtype=np.float64)
+        if x.shape != self._x.shape:
+            raise ValueError(f"x: expected shape {self._x.shape}, got {x.shape}")
+        if not np.all(np.isfinite(x)):
+            raise ValueError("x: state must be finite")
+        self._x[:] = x
+
+    def rest_state(self, q: np.ndarray, env: int = 0) -> np.ndarray:
+        """State row at rest at joint positions ``q`` on a level base: spools closed and the
+        pressures of :func:`holding_pressures` for the static joint torques."""
+        q = np.asarray(q, dtype=np.float64)
+        tau = self.manipulator.bias_forces(q, np.zeros(3), np.zeros(6))
+        c = np.diag(self.manipulator.cylinder_jacobian(q))
+        p_a, p_b = holding_pressures(tau / c, self.hyd[env])
+        row = np.zeros(core.NX)
+        row[core.IQ : core.IQ + 3] = q
+        row[core.IPA : core.IPA + 3] = p_a
+        row[core.IPB : core.IPB + 3] = p_b
+        return row
+
+    def reset(self, q: np.ndarray, env: int | None = None) -> None:
+        """Put environment ``env`` (all when None) at rest at ``q``."""
+        for e in range(self.n_envs) if env is None else (env,):
+            self._x[e] = self.rest_state(q, e)
+
+    # --- stepping --------------------------------------------------------------------------
+
+    def advance(self, tables: np.ndarray, u: np.ndarray) -> None:
+        """Advance every environment over ``n`` controller ticks with valve commands held per
+        tick: ``tables`` (N, n+1, 6) base motion at the ticks, ``u`` (N, n, 3) in [-1, 1]."""
+        n = u.shape[1]
+        if u.shape != (self.n_envs, n, 3) or tables.shape != (self.n_envs, n + 1, 6):
+            raise ValueError(
+                f"advance: u {u.shape} and tables {tables.shape} do not fit N = {self.n_envs}"
+            )
+        kernel = core.advance_open_loop_parallel if self.n_envs > 1 else core.advance_open_loop
+        kernel(self._x, tables, u, self.mech, self.hyd, self.dt_ctrl, self.n_sub)
+
+    # --- named readouts (copies) -----------------------------------------------------------
+
+    def joint_positions(self) -> np.ndarray:
+        """q (N, 3): q1, q2 in rad, q3 in m."""
+        return self._x[:, core.IQ : core.IQ + 3].copy()
+
+    def joint_velocities(self) -> np.ndarray:
+        """q̇ (N, 3): rad/s, rad/s, m/s."""
+        return self._x[:, core.IQD : core.IQD + 3].copy()
+
+    def cylinder_pressures(self) -> np.ndarray:
+        """(N, 3, 2) chamber pressures [p_A, p_B] per cylinder, Pa."""
+        return np.stack(
+            [self._x[:, core.IPA : core.IPA + 3], self._x[:, core.IPB : core.IPB + 3]], axis=-1
+        )
+
+    def spool_positions(self) -> np.ndarray:
+        """(N, 3) normalised valve spool positions."""
+        return self._x[:, core.IS : core.IS + 3].copy()
+
+    def piston_positions(self) -> np.ndarray:
+        """(N, 3) piston positions x ∈ [0, stroke], m."""
+        m = self.manipulator
+        return np.array([m.cylinder_lengths(q) - m.closed_lengths for q in self.joint_positions()])
+
+    def tool_positions(self) -> np.ndarray:
+        """(N, 2) tool point in the base frame {b}, m (eqs (1)-(2))."""
+        return np.array([self.manipulator.tool_position(q) for q in self.joint_positions()])
