@@ -12,10 +12,8 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import sys
-import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -23,35 +21,15 @@ import numpy as np
 
 from heave_gym import __version__
 from heave_gym.config import Config, ConfigError, load_config
+from heave_gym.io import write_atomic
 from heave_gym.waves import make_base_motion, seastate_summary
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
-__all__ = ["build_parser", "main", "plot_seastates", "seastate_table", "write_atomic"]
+__all__ = ["build_parser", "main", "plot_seastates", "seastate_table"]
 
 PLOT_DT = 0.01  # s, sampling of the plotted motion (the fastest lab-scale wave is ~2 Hz)
-
-
-def write_atomic(path: Path, write: Callable[[str], None]) -> Path:
-    """Call ``write(tmp)`` on a temporary file beside ``path``, then rename it onto ``path``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}-", suffix=path.suffix)
-    os.close(handle)
-    try:
-        write(tmp)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it 0600; give it a normal file's mode
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
 
 
 def _positive_float(text: str) -> float:

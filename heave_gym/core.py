@@ -31,9 +31,11 @@ import numpy as np
 from numba import prange
 
 from heave_gym._jit import entry, entry_parallel, kernel
+from heave_gym.controller import CS_TARGET, CS_U, controller_tick, global_tool_position
 from heave_gym.dynamics import cylinder_kernel, mass_bias_kernel
 from heave_gym.hydraulics import clamp_pressure, cylinder_rates, spool_rates
-from heave_gym.kinematics import MECH_L_CLOSED
+from heave_gym.kinematics import MECH_E, MECH_L_CLOSED, tool_position_kernel
+from heave_gym.sensors import N_Y, measure
 
 IQ, IQD, IPA, IPB, IS, ISD = 0, 3, 6, 9, 12, 15
 NX = 18
@@ -311,3 +313,140 @@ def advance_open_loop_parallel(
     """:func:`advance_open_loop` with the batch spread over threads (the same numbers)."""
     for e in prange(x.shape[0]):
         _advance_one(x[e], tables[e], u[e], mech[e], hyd[e], dt_ctrl, n_sub)
+
+
+# --- closed loop: sensors → classical controller → valves, every controller tick -------------
+
+LOG_E, LOG_U, LOG_Q = 0, 2, 5
+N_LOG = 8
+LOG_NAMES = ("e_x", "e_y", "u1", "u2", "u3", "q1", "q2", "q3")
+
+
+class Loop(NamedTuple):
+    """Scratch arrays of the closed loop of one environment (beside :class:`Workspace`)."""
+
+    y: np.ndarray
+    pa: np.ndarray
+    pb: np.ndarray
+    u: np.ndarray
+    jac: np.ndarray
+    pinv: np.ndarray
+    lengths: np.ndarray
+    c: np.ndarray
+
+
+@kernel
+def _log_tick(
+    x: np.ndarray, table: np.ndarray, k: int, cs: np.ndarray, mech: np.ndarray, out: np.ndarray
+) -> None:
+    """True global tool-point error X_T − X(t_{k+1}), the unclipped commands and q."""
+    for i in range(3):
+        out[LOG_U + i] = cs[CS_U + i]
+        out[LOG_Q + i] = x[IQ + i]
+    xb, yb = tool_position_kernel(x[IQ : IQ + 3], mech)
+    gx, gy = global_tool_position(xb, yb, table[k + 1, 0], table[k + 1, 3], mech[MECH_E])
+    out[LOG_E] = cs[CS_TARGET] - gx
+    out[LOG_E + 1] = cs[CS_TARGET + 1] - gy
+
+
+@entry
+def _closed_loop_one(
+    x: np.ndarray,
+    ss: np.ndarray,
+    cs: np.ndarray,
+    y: np.ndarray,
+    table: np.ndarray,
+    z: np.ndarray,
+    res: np.ndarray,
+    mech: np.ndarray,
+    hyd: np.ndarray,
+    mech_c: np.ndarray,
+    hyd_c: np.ndarray,
+    sp: np.ndarray,
+    cp: np.ndarray,
+    dt_ctrl: float,
+    n_sub: int,
+    log: np.ndarray,
+) -> None:
+    ws = workspace()
+    lp = Loop(np.empty(N_Y), np.empty(3), np.empty(3), np.empty(3), np.empty((2, 3)),
+              np.empty((3, 2)), np.empty(3), np.empty(3))  # fmt: skip
+    rows = (hyd[0], hyd[1], hyd[2])
+    rows_c = (hyd_c[0], hyd_c[1], hyd_c[2])
+    for k in range(z.shape[0]):
+        for i in range(3):
+            ws.q[i] = x[IQ + i]
+            ws.qd[i] = x[IQD + i]
+            lp.pa[i] = x[IPA + i]
+            lp.pb[i] = x[IPB + i]
+        for j in range(6):
+            ws.base[j] = table[k, j]
+        measure(ws.q, ws.qd, lp.pa, lp.pb, ws.base, z[k], sp, ss, lp.y)
+        controller_tick(lp.y, res, mech_c, rows_c, cp, cs, dt_ctrl, lp.jac, lp.pinv,
+                        lp.lengths, lp.c, lp.u)  # fmt: skip
+        rk4_tick(x, table, k, lp.u, mech, rows, dt_ctrl, n_sub, ws)
+        _log_tick(x, table, k, cs, mech, log[k])
+        if not np.isfinite(x).all():
+            log[k + 1 :] = np.nan
+            break
+    y[:] = lp.y
+
+
+@entry
+def advance_closed_loop(
+    x: np.ndarray,
+    ss: np.ndarray,
+    cs: np.ndarray,
+    y: np.ndarray,
+    tables: np.ndarray,
+    z: np.ndarray,
+    res: np.ndarray,
+    mech: np.ndarray,
+    hyd: np.ndarray,
+    mech_c: np.ndarray,
+    hyd_c: np.ndarray,
+    sp: np.ndarray,
+    cp: np.ndarray,
+    dt_ctrl: float,
+    n_sub: int,
+    log: np.ndarray,
+) -> None:
+    """Advance a batch in place over ``n = z.shape[1]`` controller ticks, closed loop.
+
+    Each tick: the sensors sample the true state and the base at the tick's start
+    (:func:`heave_gym.sensors.measure`), the controller computes the valve commands
+    (:func:`heave_gym.controller.controller_tick`, residual ``res`` held over the call), and
+    the plant advances ``n_sub`` RK4 steps. A non-finite state stops that environment (the
+    rest of its log is NaN). Shapes (N environments): x (N, 18), ss (N, ·), cs (N, N_CS),
+    y (N, N_Y) the last sensor vector, out; tables (N, n+1, 6); z (N, n, N_NOISE) standard
+    normal draws; res (N, N_RES); mech, mech_c (N, MECH_SIZE) plant's and controller's
+    mechanics; hyd, hyd_c (N, 3, N_HYD); sp (N, N_SP); cp (N, N_CP); log (N, n, N_LOG), out.
+    """
+    for e in range(x.shape[0]):
+        _closed_loop_one(x[e], ss[e], cs[e], y[e], tables[e], z[e], res[e], mech[e], hyd[e],
+                         mech_c[e], hyd_c[e], sp[e], cp[e], dt_ctrl, n_sub, log[e])  # fmt: skip
+
+
+@entry_parallel
+def advance_closed_loop_parallel(
+    x: np.ndarray,
+    ss: np.ndarray,
+    cs: np.ndarray,
+    y: np.ndarray,
+    tables: np.ndarray,
+    z: np.ndarray,
+    res: np.ndarray,
+    mech: np.ndarray,
+    hyd: np.ndarray,
+    mech_c: np.ndarray,
+    hyd_c: np.ndarray,
+    sp: np.ndarray,
+    cp: np.ndarray,
+    dt_ctrl: float,
+    n_sub: int,
+    log: np.ndarray,
+) -> None:
+    """:func:`advance_closed_loop` with the batch spread over threads (the same numbers)."""
+    for e in prange(x.shape[0]):
+        _closed_loop_one(x[e], ss[e], cs[e], y[e], tables[e], z[e], res[e], mech[e], hyd[e],
+                         mech_c[e], hyd_c[e], sp[e], cp[e], dt_ctrl, n_sub, log[e])  # fmt: skip

@@ -9,6 +9,7 @@ sim:
   dt_ctrl: {value: 1.0e-3, unit: s, source: "assumed: 1 kHz controller, as usual for servo-hydraulic motion control", gt: 0.0, max: 0.1}
   dt_agent: {value: 0.02, unit: s, source: "assumed: 50 Hz agent period (DESIGN.md)", gt: 0.0, max: 1.0}
   episode_duration: {value: 60.0, unit: s, source: "assumed: long enough for many wave periods at lab scale", gt: 0.0}
+  start_pose: {value: [1.9, 1.59, 0.1], unit: "rad, rad, m", source: "assumed: the centres a_i (16) of the paper's joint limits, where the null-space cost (15) is 0; the base at rest"}
 
 # --- base motion: waves and the platform envelope (issue 2; owner: waves.py) ---
 waves:
@@ -139,3 +140,18 @@ sensors:
   mru_pitch_rate_noise: {value: 1.0e-3, unit: rad/s, source: "assumed: MRU angular-rate noise", min: 0.0}
   mru_latency: {value: 5, unit: ticks, source: "assumed: 5 ms MRU filtering and transport delay at 1 kHz", min: 0, max: 1000}
   velocity_cutoff: {value: [20.0, 20.0, 20.0], unit: Hz, source: "assumed: low-pass of the differenced positions, well above the 0.1-1 Hz wave motion", gt: 0.0}
+
+# --- classical controller: tool-point control (paper section 2.3, Figs. 5-6) (issue 4) ---
+# Gains from scripts/tune_controller.py on training seeds (results in baselines/results/tuning/).
+controller:
+  kp: {value: 3.0, unit: 1/s, source: "assumed: task-space position gain K_p (Fig. 6); tuned", min: 0.0}
+  kd: {value: 0.0, unit: "1", source: "assumed: task-space velocity gain K_d (Fig. 6); tuned", min: 0.0}
+  k0: {value: 0.175, unit: 1/s, source: "assumed: null-space gain k_0 of q0_dot = -k_0 dh/dq, (13)-(15); tuned", min: 0.0}
+  valve_kp: {value: [0.3154, 0.6308, 0.2464], unit: s/m, source: "assumed: PI proportional gain on cylinder velocity error (Fig. 5), 0.1x the feed-forward slope (22) at half supply; tuned"}
+  valve_ki: {value: [0.3154, 0.6308, 0.2464], unit: 1/m, source: "assumed: PI integral gain on cylinder velocity error (Fig. 5), valve_kp / (1 s); tuned"}
+  pressure_cutoff: {value: 2.0, unit: Hz, source: "assumed: low-pass of the measured p_A in the feed-forward (22); far below the 8-12 Hz hydraulic modes, above the 0.3-1 Hz waves", gt: 0.0}
+  weighted: {value: true, unit: "1", source: "paper (11)-(12): weighted pseudo-inverse; false = unweighted ablation"}
+  nullspace: {value: true, unit: "1", source: "paper (13)-(16): null-space joint-limit avoidance; false = ablation"}
+  feedforward: {value: true, unit: "1", source: "paper (22), Fig. 5: valve feed-forward; false = PI-only ablation"}
+  feedback: {value: true, unit: "1", source: "paper Fig. 5: PI feedback; false = feed-forward-only ablation"}
+  passive: {value: false, unit: "1", source: "assumed: true holds the valves closed (the passive reference case)"}

@@ -1,0 +1,295 @@
+"""The paper's tool-point controller (section 2.3, Figs. 5-6), compiled, one tick per dt_ctrl.
+
+Per controller tick it reads only the sensor vector ``y`` (:mod:`heave_gym.sensors`) and writes
+the three valve commands. Symbols, once (DESIGN.md "The classical controller"):
+
+- Global fixation (29)-(33): the target X_T is fixed in {0}. With the MRU's h, ḣ, φ, φ̇ and
+  x_A = [−e cos φ, h − e sin φ], x_PA = X_T − x_A, the reference in {b} is
+  x_ref = A(φ) x_PA and ẋ_ref = φ̇ B(φ) x_PA − A(φ) ẋ_A, where A = [[cos φ, sin φ],
+  [−sin φ, cos φ]], B = dA/dφ = [[−sin φ, cos φ], [−cos φ, −sin φ]] (the paper prints B = A)
+  and ẋ_A = [e sin φ φ̇, ḣ − e cos φ φ̇] (the paper's (33) has the first sign wrong).
+- Task-space command ẋ_cmd = ẋ_ref + K_p (x_ref − x̂) + K_d (ẋ_ref − ẋ̂), with x̂ = F(q̃) (1)-(2)
+  and ẋ̂ = J(q̃) q̃̇ (4) from the measured joints.
+- Weighted pseudo-inverse (12): J_W† = W⁻¹ Jᵀ (J W⁻¹ Jᵀ)⁻¹, W = diag(1/(v_i^U − v_i^L)²) (11)
+  (W = I in the unweighted ablation).
+- Null-space motion (13): q̇_ref = J_W† ẋ_cmd + (I − J_W† J) q̇_0, q̇_0 = −k_0 ∂h/∂q with
+  the joint-limit cost h(q) = ⅓ Σ ((q_i − a_i)/(a_i − y_i^U))² (15), a_i = (y_i^U + y_i^L)/2
+  (16); the paper's (14) omits the gain and the sign of the gradient descent.
+- Actuator controller per joint (Fig. 5): v_ref = C(q̃) q̇_ref (17)-(18); feed-forward
+  u_ff = D(p̄_A) v_ref from (22), Δp from (21) on the measured piston-side pressure, guarded
+  near Δp = 0 (:func:`heave_gym.hydraulics.valve_opening_for_speed`); PI on the cylinder
+  velocity error v_ref − C(q̃) q̃̇ with conditional-integration anti-windup; u clipped to ±1.
+  p̄_A is the measured p̃_A through a first-order low-pass (``controller.pressure_cutoff``):
+  inverting (20) on the instantaneous pressure would cancel the valve's flow-pressure
+  coefficient ∂Q/∂p, the main damping of the lightly damped hydraulic modes (8-12 Hz), and
+  make the loop oscillate; below the cutoff (22) is applied exactly.
+
+The controller uses its own nominal model (``mech``, ``hyd`` rows of the default parameters),
+which may differ from the plant's. A residual ``res`` (N_RES) enters at three levels:
+RES_TASK + 0, 1 adds to ẋ_cmd (m/s), RES_JOINT + 0..2 to q̇_ref, RES_VALVE + 0..2 to u before
+the clip. The flags CP_TASK_ON, CP_JOINT_ON, CP_VALVE_ON drop the classical part of a level
+(pure RL: the residual is then the whole signal there).
+
+Packed parameters ``cp`` (N_CP, :func:`pack_controller`):
+
+============  ====  ==========================================================  ========
+index         size  meaning                                                     unit
+============  ====  ==========================================================  ========
+CP_KP         1     task-space position gain K_p                                1/s
+CP_KD         1     task-space velocity gain K_d                                1
+CP_K0         1     null-space gain k_0 (0 in the no-null-space ablation)       1/s
+CP_KPV        3     valve PI proportional gains                                 s/m
+CP_KIV        3     valve PI integral gains                                     1/m
+CP_WINV       3     W⁻¹ diagonal: (v^U − v^L)², or 1 when unweighted            (rad/s)²
+CP_A          3     joint range centres a_i (16)                                rad, m
+CP_HSCALE     3     (2/3)/(a_i − y_i^U)², so ∂h/∂q_i = CP_HSCALE_i (q_i − a_i)  1/rad²
+CP_FF         1     1: feed-forward on, 0: off (PI only)                        1
+CP_FB         1     1: PI feedback on, 0: off (feed-forward only)               1
+CP_PASSIVE    1     1: valves held closed (u = 0)                               1
+CP_TASK_ON    1     1: classical ẋ_cmd, 0: ẋ_cmd = residual only                1
+CP_JOINT_ON   1     1: classical q̇_ref, 0: q̇_ref = residual only                1
+CP_VALVE_ON   1     1: classical u, 0: u = residual only                        1
+CP_E          1     base point A to pitch centre e (32)                         m
+CP_PALPHA     1     pole exp(−2π f_c dt_ctrl) of the feed-forward's p_A filter  1
+============  ====  ==========================================================  ========
+
+Controller state ``cs`` (N_CS), updated in place each tick: CS_INT + 0..2 PI integrators (in
+units of u), CS_TARGET + 0, 1 the global target X_T (m); outputs of the last tick for the
+observation: CS_XREF + 0, 1 (x_ref, m), CS_XERR + 0, 1 (x_ref − x̂, m), CS_XDREF + 0, 1 (ẋ_ref,
+m/s), CS_QDREF + 0..2 (q̇_ref), CS_VREF + 0..2 (v_ref, m/s), CS_UFF + 0..2 (u_ff),
+CS_U + 0..2 (u before the clip); CS_PF + 0..2 the filtered p̄_A (Pa).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from heave_gym._jit import kernel
+from heave_gym.config import Config
+from heave_gym.dynamics import cylinder_kernel
+from heave_gym.hydraulics import valve_opening_for_speed
+from heave_gym.kinematics import jacobian_kernel, tool_position_kernel, tool_velocity_kernel
+from heave_gym.sensors import Y_H, Y_HD, Y_PA, Y_PHI, Y_PHID, Y_Q, Y_QD
+
+__all__ = [
+    "ABLATIONS",
+    "N_CP",
+    "N_CS",
+    "N_RES",
+    "RES_JOINT",
+    "RES_TASK",
+    "RES_VALVE",
+    "controller_tick",
+    "global_reference",
+    "global_tool_position",
+    "init_controller_state",
+    "pack_controller",
+    "weighted_pinv",
+]
+
+CP_KP, CP_KD, CP_K0, CP_KPV, CP_KIV, CP_WINV, CP_A, CP_HSCALE = 0, 1, 2, 3, 6, 9, 12, 15
+CP_FF, CP_FB, CP_PASSIVE, CP_TASK_ON, CP_JOINT_ON, CP_VALVE_ON, CP_E = 18, 19, 20, 21, 22, 23, 24
+CP_PALPHA = 25
+N_CP = 26
+
+CS_INT, CS_TARGET, CS_XREF, CS_XERR, CS_XDREF, CS_QDREF, CS_VREF, CS_UFF, CS_U, CS_PF = (
+    0, 3, 5, 7, 9, 11, 14, 17, 20, 23,
+)  # fmt: skip
+N_CS = 26
+
+RES_TASK, RES_JOINT, RES_VALVE = 0, 2, 5
+N_RES = 8
+
+#: Named ablations of DESIGN.md, as overrides of the ``controller`` section.
+ABLATIONS: dict[str, dict[str, bool]] = {
+    "classical": {},
+    "unweighted": {"controller.weighted": False},
+    "no_nullspace": {"controller.nullspace": False},
+    "pi_only": {"controller.feedforward": False},
+    "ff_only": {"controller.feedback": False},
+    "passive": {"controller.passive": True},
+}
+
+
+def pack_controller(config: Config) -> np.ndarray:
+    """Packed controller parameters (N_CP,) from ``config.controller`` and the joint limits."""
+    c, man = config.controller, config.manipulator
+    q_min, q_max = np.asarray(man.q_min), np.asarray(man.q_max)
+    qd_range = np.asarray(man.qd_max) - np.asarray(man.qd_min)
+    centre = 0.5 * (q_min + q_max)
+    cp = np.zeros(N_CP)
+    cp[CP_KP], cp[CP_KD] = c.kp, c.kd
+    cp[CP_K0] = c.k0 if c.nullspace else 0.0
+    cp[CP_KPV : CP_KPV + 3] = c.valve_kp
+    cp[CP_KIV : CP_KIV + 3] = c.valve_ki
+    cp[CP_WINV : CP_WINV + 3] = qd_range**2 if c.weighted else 1.0
+    cp[CP_A : CP_A + 3] = centre
+    cp[CP_HSCALE : CP_HSCALE + 3] = (2.0 / 3.0) / (centre - q_max) ** 2
+    cp[CP_FF] = float(c.feedforward)
+    cp[CP_FB] = float(c.feedback)
+    cp[CP_PASSIVE] = float(c.passive)
+    cp[CP_TASK_ON] = cp[CP_JOINT_ON] = cp[CP_VALVE_ON] = 1.0
+    cp[CP_E] = man.e
+    cp[CP_PALPHA] = math.exp(-2.0 * math.pi * c.pressure_cutoff * config.sim.dt_ctrl)
+    return cp
+
+
+def init_controller_state(target: np.ndarray, p_a: np.ndarray) -> np.ndarray:
+    """Controller state (N_CS,): zero integrators, the global target X_T (2,), and the
+    feed-forward's pressure filter at the piston-side pressures ``p_a`` (3,)."""
+    cs = np.zeros(N_CS)
+    cs[CS_TARGET : CS_TARGET + 2] = target
+    cs[CS_PF : CS_PF + 3] = p_a
+    return cs
+
+
+@kernel
+def global_reference(
+    tx: float, ty: float, h: float, hd: float, phi: float, phid: float, e: float
+) -> tuple[float, float, float, float]:
+    """Global fixation (29)-(33), corrected: x_ref and ẋ_ref in {b} for the target (tx, ty)."""
+    c, s = math.cos(phi), math.sin(phi)
+    px = tx + e * c  # x_PA = X_T − x_A, x_A = (−e cos φ, h − e sin φ)  (32)
+    py = ty - h + e * s
+    xad = e * s * phid  # ẋ_A (33), corrected sign
+    yad = hd - e * c * phid
+    x_ref = c * px + s * py  # A x_PA  (29)
+    y_ref = -s * px + c * py
+    xd_ref = phid * (-s * px + c * py) - (c * xad + s * yad)  # φ̇ B x_PA + A ẋ_PA  (30)
+    yd_ref = phid * (-c * px - s * py) - (-s * xad + c * yad)
+    return x_ref, y_ref, xd_ref, yd_ref
+
+
+@kernel
+def global_tool_position(
+    x_b: float, y_b: float, h: float, phi: float, e: float
+) -> tuple[float, float]:
+    """Global position of a point given in {b}: x_A + A(φ)ᵀ x_b (inverse of (29))."""
+    c, s = math.cos(phi), math.sin(phi)
+    return -e * c + c * x_b - s * y_b, h - e * s + s * x_b + c * y_b
+
+
+@kernel
+def weighted_pinv(jac: np.ndarray, winv: np.ndarray, out: np.ndarray) -> None:
+    """J_W† = W⁻¹ Jᵀ (J W⁻¹ Jᵀ)⁻¹ of (12) into out (3, 2); ``winv`` is W⁻¹'s diagonal."""
+    a = b = d = 0.0
+    for i in range(3):
+        a += jac[0, i] * winv[i] * jac[0, i]
+        b += jac[0, i] * winv[i] * jac[1, i]
+        d += jac[1, i] * winv[i] * jac[1, i]
+    inv_det = 1.0 / (a * d - b * b)
+    for i in range(3):
+        w0 = winv[i] * jac[0, i]
+        w1 = winv[i] * jac[1, i]
+        out[i, 0] = (w0 * d - w1 * b) * inv_det
+        out[i, 1] = (w1 * a - w0 * b) * inv_det
+
+
+@kernel
+def _task_command(
+    y: np.ndarray, res: np.ndarray, mech: np.ndarray, cp: np.ndarray, cs: np.ndarray
+) -> tuple[float, float]:
+    """ẋ_cmd in {b} (task level), writing x_ref, x_ref − x̂ and ẋ_ref into ``cs``."""
+    x_ref, y_ref, xd_ref, yd_ref = global_reference(
+        cs[CS_TARGET], cs[CS_TARGET + 1], y[Y_H], y[Y_HD], y[Y_PHI], y[Y_PHID], cp[CP_E]
+    )
+    x_hat, y_hat = tool_position_kernel(y[Y_Q : Y_Q + 3], mech)
+    xd_hat, yd_hat = tool_velocity_kernel(y[Y_Q : Y_Q + 3], y[Y_QD : Y_QD + 3], mech)
+    cs[CS_XREF], cs[CS_XREF + 1] = x_ref, y_ref
+    cs[CS_XERR], cs[CS_XERR + 1] = x_ref - x_hat, y_ref - y_hat
+    cs[CS_XDREF], cs[CS_XDREF + 1] = xd_ref, yd_ref
+    on = cp[CP_TASK_ON]
+    kp, kd = cp[CP_KP], cp[CP_KD]
+    vx = on * (xd_ref + kp * (x_ref - x_hat) + kd * (xd_ref - xd_hat)) + res[RES_TASK]
+    vy = on * (yd_ref + kp * (y_ref - y_hat) + kd * (yd_ref - yd_hat)) + res[RES_TASK + 1]
+    return vx, vy
+
+
+@kernel
+def _joint_reference(
+    vx: float,
+    vy: float,
+    y: np.ndarray,
+    res: np.ndarray,
+    mech: np.ndarray,
+    cp: np.ndarray,
+    cs: np.ndarray,
+    jac: np.ndarray,
+    pinv: np.ndarray,
+) -> None:
+    """q̇_ref of (13) into cs[CS_QDREF:]: weighted pseudo-inverse plus null-space motion."""
+    q = y[Y_Q : Y_Q + 3]
+    jacobian_kernel(q, mech, jac)
+    weighted_pinv(jac, cp[CP_WINV : CP_WINV + 3], pinv)
+    on = cp[CP_JOINT_ON]
+    k0 = cp[CP_K0]
+    # q̇_0 = −k_0 ∂h/∂q (15); its projection (I − J_W† J) q̇_0 = q̇_0 − J_W† (J q̇_0)
+    g0 = -k0 * cp[CP_HSCALE] * (q[0] - cp[CP_A])
+    g1 = -k0 * cp[CP_HSCALE + 1] * (q[1] - cp[CP_A + 1])
+    g2 = -k0 * cp[CP_HSCALE + 2] * (q[2] - cp[CP_A + 2])
+    jx = jac[0, 0] * g0 + jac[0, 1] * g1 + jac[0, 2] * g2
+    jy = jac[1, 0] * g0 + jac[1, 1] * g1 + jac[1, 2] * g2
+    for i, g in enumerate((g0, g1, g2)):
+        classical = pinv[i, 0] * (vx - jx) + pinv[i, 1] * (vy - jy) + g
+        cs[CS_QDREF + i] = on * classical + res[RES_JOINT + i]
+
+
+@kernel
+def _actuator(
+    i: int,
+    c_i: float,
+    y: np.ndarray,
+    res: np.ndarray,
+    hyd_row: np.ndarray,
+    cp: np.ndarray,
+    cs: np.ndarray,
+    dt: float,
+) -> float:
+    """Valve command of joint i (Fig. 5): feed-forward (22) + PI with anti-windup, clipped."""
+    v_ref = c_i * cs[CS_QDREF + i]
+    v_hat = c_i * y[Y_QD + i]
+    a = cp[CP_PALPHA]
+    cs[CS_PF + i] = a * cs[CS_PF + i] + (1.0 - a) * y[Y_PA + i]
+    u_ff = cp[CP_FF] * valve_opening_for_speed(v_ref, cs[CS_PF + i], hyd_row)
+    err = v_ref - v_hat
+    fb = cp[CP_FB]
+    u = cp[CP_VALVE_ON] * (u_ff + fb * (cp[CP_KPV + i] * err + cs[CS_INT + i])) + res[RES_VALVE + i]
+    # conditional integration: hold the integrator while saturated and pushing further out
+    if not (abs(u) >= 1.0 and u * err > 0.0):
+        cs[CS_INT + i] = min(max(cs[CS_INT + i] + fb * cp[CP_KIV + i] * err * dt, -1.0), 1.0)
+    if cp[CP_PASSIVE] != 0.0:
+        u = 0.0
+    cs[CS_VREF + i] = v_ref
+    cs[CS_UFF + i] = u_ff
+    cs[CS_U + i] = u
+    return min(max(u, -1.0), 1.0)
+
+
+@kernel
+def controller_tick(
+    y: np.ndarray,
+    res: np.ndarray,
+    mech: np.ndarray,
+    hyd: tuple[np.ndarray, np.ndarray, np.ndarray],
+    cp: np.ndarray,
+    cs: np.ndarray,
+    dt: float,
+    jac: np.ndarray,
+    pinv: np.ndarray,
+    lengths: np.ndarray,
+    c: np.ndarray,
+    u: np.ndarray,
+) -> None:
+    """One tick: sensors ``y`` → valve commands ``u`` (3,) in [−1, 1]; updates ``cs``.
+
+    ``mech``, ``hyd``: the controller's nominal model; jac (2, 3), pinv (3, 2), lengths (3,),
+    c (3,): scratch arrays.
+    """
+    vx, vy = _task_command(y, res, mech, cp, cs)
+    _joint_reference(vx, vy, y, res, mech, cp, cs, jac, pinv)
+    cylinder_kernel(y[Y_Q : Y_Q + 3], mech, lengths, c)
+    u[0] = _actuator(0, c[0], y, res, hyd[0], cp, cs, dt)
+    u[1] = _actuator(1, c[1], y, res, hyd[1], cp, cs, dt)
+    u[2] = _actuator(2, c[2], y, res, hyd[2], cp, cs, dt)

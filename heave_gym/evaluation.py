@@ -1,0 +1,152 @@
+"""Episodes of the classical controller (or a variant) on seeded waves, batched, with metrics.
+
+The benchmark (baselines/), the gain search (scripts/tune_controller.py) and the tests run
+their episodes here. An episode is fixed by its sea-state preset, its wave seed and its
+controller rows: :func:`episode_rngs` derives the wave and sensor-noise generators from the
+seed alone, so an episode gives the same numbers in any batch, any worker and any process.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from heave_gym import core
+from heave_gym.config import Config
+from heave_gym.metrics import error_metrics, joint_margin
+from heave_gym.plant import Plant
+from heave_gym.simulation import Simulation
+from heave_gym.waves import make_base_motion
+
+__all__ = ["SPLITS", "Episode", "EpisodeResult", "episode_rngs", "rollout", "split_seeds"]
+
+#: Disjoint wave-seed ranges: held-out evaluation (benchmark, agents' evaluation), validation
+#: (evaluation during training) and training (gain search, RL training).
+SPLITS = {"test": 0, "validation": 10_000, "train": 100_000}
+
+TRACE_NAMES = ("t", "e_x", "e_y", "u1", "u2", "u3", "q1", "q2", "q3",
+               "pA1", "pA2", "pA3", "pB1", "pB2", "pB3", "h", "phi")  # fmt: skip
+
+
+def episode_rngs(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
+    """(waves, sensors) generators of wave seed ``seed``, independent streams."""
+    waves, sensors = np.random.SeedSequence(int(seed)).spawn(2)
+    return np.random.default_rng(waves), np.random.default_rng(sensors)
+
+
+def split_seeds(split: str, n: int) -> list[int]:
+    """The first ``n`` wave seeds of ``split`` (test, validation or train)."""
+    if split not in SPLITS:
+        raise ValueError(f"split: {split!r} is not one of {', '.join(SPLITS)}")
+    if not 0 < n <= 10_000:
+        raise ValueError(f"n: expected 1..10000 seeds, got {n}")
+    return list(range(SPLITS[split], SPLITS[split] + n))
+
+
+@dataclass(frozen=True)
+class Episode:
+    """One run: sea-state ``preset``, wave ``seed``, packed controller ``cp`` (N_CP,)."""
+
+    preset: str
+    seed: int
+    cp: np.ndarray
+    label: str = ""
+
+
+@dataclass
+class EpisodeResult:
+    """Metrics (:mod:`heave_gym.metrics`, without the ratio) and the agent-rate trace."""
+
+    episode: Episode
+    metrics: dict[str, float]
+    trace: np.ndarray = field(repr=False)  # (n_steps, len(TRACE_NAMES))
+
+
+def _batch(
+    config: Config,
+    episodes: Sequence[Episode],
+    n_steps: int,
+    keep_trace: bool,
+    tick: Callable[[int], None] | None,
+    plant: Config | None,
+) -> list[EpisodeResult]:
+    n = len(episodes)
+    rows = {}
+    if plant is not None:
+        nominal = Plant(plant, 1)
+        rows = {
+            "plant_mech": np.repeat(nominal.mech, n, 0),
+            "plant_hyd": np.repeat(nominal.hyd, n, 0),
+        }
+    sim = Simulation(config, n, cp=np.stack([ep.cp for ep in episodes]), **rows)
+    for i, ep in enumerate(episodes):
+        waves, sensors = episode_rngs(ep.seed)
+        sim.reset(i, make_base_motion(config, waves, ep.preset), sensors)
+    m = sim.ticks_per_agent
+    ramp = config.waves.ramp_time
+    n_ticks = n_steps * m
+    t_tick = (np.arange(n_ticks) + 1) * sim.dt_ctrl
+    keep = t_tick > ramp + 1e-12
+    e = np.zeros((n, n_ticks, 2), np.float32)
+    sat = np.zeros(n, np.int64)
+    margin = np.full(n, np.inf)
+    q_min, q_max = config.manipulator.q_min, config.manipulator.q_max
+    trace = np.zeros((n, n_steps if keep_trace else 0, len(TRACE_NAMES)))
+    for k in range(n_steps):
+        log = sim.run()
+        e[:, k * m : (k + 1) * m] = log[:, :, core.LOG_E : core.LOG_E + 2]
+        after = keep[k * m : (k + 1) * m]
+        if after.any():
+            u = log[:, after, core.LOG_U : core.LOG_U + 3]
+            sat += np.count_nonzero(np.any(np.abs(u) >= 1.0, axis=-1), axis=1)
+            q = log[:, after, core.LOG_Q : core.LOG_Q + 3]
+            margin = np.minimum(margin, joint_margin(q, q_min, q_max).min(axis=1))
+        if keep_trace:
+            x = sim.plant.state
+            row = trace[:, k]
+            row[:, 0] = (k + 1) * m * sim.dt_ctrl
+            row[:, 1:9] = log[:, -1, :]
+            row[:, 9:15] = x[:, core.IPA : core.IPB + 3]
+            row[:, 15:17] = [sim.motions[i](row[i, 0])[[0, 3]] for i in range(n)]
+        if tick is not None:
+            tick(n)
+    results = []
+    for i, ep in enumerate(episodes):
+        metrics = error_metrics(e[i, keep].astype(np.float64))
+        metrics["min_margin"] = float(margin[i])
+        metrics["saturation"] = float(sat[i]) / max(int(keep.sum()), 1)
+        results.append(EpisodeResult(ep, metrics, trace[i]))
+    return results
+
+
+def rollout(
+    config: Config,
+    episodes: Sequence[Episode],
+    *,
+    duration: float | None = None,
+    batch: int = 64,
+    keep_trace: bool = False,
+    tick: Callable[[int], None] | None = None,
+    plant: Config | None = None,
+) -> list[EpisodeResult]:
+    """Run ``episodes`` (in batches of ``batch`` environments) for ``duration`` seconds
+    (default ``sim.episode_duration``); metrics after the ramp-in (``waves.ramp_time``).
+
+    ``tick(n)`` is called after every agent step of a batch of n environments (progress).
+    ``plant``: the plant's parameters when they differ from the controller's nominal model
+    ``config`` (mechanics and hydraulics; waves, sensors and rates come from ``config``).
+    """
+    duration = config.sim.episode_duration if duration is None else duration
+    n_steps = round(duration / config.sim.dt_agent)
+    if n_steps * config.sim.dt_agent <= config.waves.ramp_time:
+        raise ValueError(
+            f"duration: {duration} s leaves nothing after the ramp-in "
+            f"(waves.ramp_time = {config.waves.ramp_time} s)"
+        )
+    results: list[EpisodeResult] = []
+    for start in range(0, len(episodes), batch):
+        chunk = episodes[start : start + batch]
+        results += _batch(config, chunk, n_steps, keep_trace, tick, plant)
+    return results

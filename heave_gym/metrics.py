@@ -1,0 +1,85 @@
+"""Evaluation metrics of the tool-point compensation error (DESIGN.md "Evaluation protocol").
+
+One implementation for the benchmark (baselines/), the agents (agents/) and the tests. The
+error e(t) is the true global tool-point error X_T − X(t) (the paper's laser tracker), taken
+after the ramp-in. Lengths are reported in mm.
+
+| metric          | definition                                                        | unit |
+|-----------------|-------------------------------------------------------------------|------|
+| rms_e           | sqrt(mean ‖e‖²)                                                   | mm   |
+| rms_ex, rms_ey  | sqrt(mean e_x²), sqrt(mean e_y²)                                  | mm   |
+| p95_e, max_e    | 95th percentile (linear interpolation) and maximum of ‖e‖         | mm   |
+| ratio           | compensation ratio 1 − rms_e / rms_e(passive, same waves)         | 1    |
+| min_margin      | smallest distance of any joint to a limit, over the joint's range | 1    |
+| saturation      | fraction of controller ticks with some |u_i| ≥ 1 before the clip  | 1    |
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+__all__ = ["METRICS", "compensation_ratio", "error_metrics", "joint_margin", "mean_ci"]
+
+METRICS = ("rms_e", "rms_ex", "rms_ey", "p95_e", "max_e", "ratio", "min_margin", "saturation")
+
+# Two-sided 95% Student-t quantiles t_{0.975, df}, df = 1..30 (standard tables).
+_T975 = (
+    12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
+    2.201, 2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086,
+    2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
+)  # fmt: skip
+
+
+def _t975(df: int) -> float:
+    """t_{0.975, df}: the table up to 30, then the Cornish-Fisher expansion about z = 1.96."""
+    if df <= len(_T975):
+        return _T975[df - 1]
+    z = 1.959963984540054
+    return z + (z**3 + z) / (4 * df) + (5 * z**5 + 16 * z**3 + 3 * z) / (96 * df**2)
+
+
+def mean_ci(values: Sequence[float]) -> tuple[float, float]:
+    """Mean and the half-width of its 95% confidence interval (Student t, over seeds).
+
+    One value gives a half-width of NaN (no spread can be estimated).
+    """
+    x = np.asarray(values, dtype=np.float64)
+    if x.size == 0:
+        raise ValueError("mean_ci: no values")
+    if x.size == 1:
+        return float(x[0]), math.nan
+    half = _t975(x.size - 1) * float(np.std(x, ddof=1)) / math.sqrt(x.size)
+    return float(np.mean(x)), half
+
+
+def error_metrics(e: np.ndarray) -> dict[str, float]:
+    """RMS of ‖e‖, e_x, e_y, 95th percentile and maximum of ‖e‖, in mm, of errors e (n, 2) m."""
+    e = np.asarray(e, dtype=np.float64)
+    if e.ndim != 2 or e.shape[1] != 2 or e.shape[0] == 0:
+        raise ValueError(f"error_metrics: expected errors of shape (n, 2), got {e.shape}")
+    norm = np.hypot(e[:, 0], e[:, 1])
+    return {
+        "rms_e": 1e3 * float(np.sqrt(np.mean(norm**2))),
+        "rms_ex": 1e3 * float(np.sqrt(np.mean(e[:, 0] ** 2))),
+        "rms_ey": 1e3 * float(np.sqrt(np.mean(e[:, 1] ** 2))),
+        "p95_e": 1e3 * float(np.percentile(norm, 95.0)),
+        "max_e": 1e3 * float(norm.max()),
+    }
+
+
+def compensation_ratio(rms_e: float, rms_passive: float) -> float:
+    """1 − RMS‖e‖ / RMS‖e_passive‖: 1 is perfect, 0 no better than valves closed."""
+    if not rms_passive > 0.0:
+        raise ValueError(f"compensation_ratio: passive RMS must be positive, got {rms_passive}")
+    return 1.0 - rms_e / rms_passive
+
+
+def joint_margin(q: np.ndarray, q_min: Sequence[float], q_max: Sequence[float]) -> np.ndarray:
+    """Per sample, the smallest distance of any joint to its limits over the joint's range
+    (1/2 at the centre, 0 at a limit, negative beyond); q (n, 3) → (n,)."""
+    lo, hi = np.asarray(q_min), np.asarray(q_max)
+    q = np.asarray(q, dtype=np.float64)
+    return np.min(np.minimum(q - lo, hi - q) / (hi - lo), axis=-1)

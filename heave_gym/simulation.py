@@ -1,0 +1,152 @@
+"""Closed-loop simulation of N environments: plant, sensors, controller and base motion.
+
+The one place that assembles the compiled closed loop (:func:`heave_gym.core.advance_closed_loop`)
+for the environment, the vectorized environment, the benchmark and the agents. Each
+environment has its own base-motion source, its own ``numpy.random.Generator`` for sensor
+noise, and its own plant and controller parameter rows, so its numbers do not depend on which
+other environments share the batch (a batch of N gives the same numbers as N batches of 1).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from heave_gym import core
+from heave_gym.config import Config, steps_per
+from heave_gym.controller import (
+    N_CS,
+    N_RES,
+    global_tool_position,
+    init_controller_state,
+    pack_controller,
+)
+from heave_gym.kinematics import MECH_E
+from heave_gym.plant import Plant
+from heave_gym.sensors import N_NOISE, N_Y, S_LATENCY, SS_RING, init_sensor_state, pack_sensors
+from heave_gym.waves import BaseMotion, make_stream
+
+__all__ = ["Simulation"]
+
+
+class Simulation:
+    """N closed-loop environments advanced by one compiled call per :meth:`run`.
+
+    ``plant_mech`` (N, MECH_SIZE), ``plant_hyd`` (N, 3, N_HYD), ``sp`` (N, N_SP) and ``cp``
+    (N, N_CP) give per-environment plant, sensor and controller parameters (domain
+    randomisation, ablations side by side); by default every row is the configuration's.
+    The controller always uses the configuration's nominal mechanics and hydraulics.
+    """
+
+    def __init__(
+        self,
+        config: Config,
+        n_envs: int = 1,
+        *,
+        plant_mech: np.ndarray | None = None,
+        plant_hyd: np.ndarray | None = None,
+        sp: np.ndarray | None = None,
+        cp: np.ndarray | None = None,
+    ) -> None:
+        self.config = config
+        self.plant = Plant(config, n_envs, mech=plant_mech, hyd=plant_hyd)
+        self.n_envs = n = self.plant.n_envs
+        self.dt_ctrl = self.plant.dt_ctrl
+        self.ticks_per_agent = steps_per(
+            config.sim.dt_agent, config.sim.dt_ctrl, "sim.dt_agent", "sim.dt_ctrl"
+        )
+        nominal = Plant(config, 1)
+        self.mech_c = np.repeat(nominal.mech, n, axis=0)
+        self.hyd_c = np.repeat(nominal.hyd, n, axis=0)
+        self.sp = self._rows(sp, pack_sensors(config), "sp")
+        self.cp = self._rows(cp, pack_controller(config), "cp")
+        slots = int(self.sp[:, S_LATENCY].max()) + 1
+        self.ss = np.zeros((n, SS_RING + 4 * slots))
+        self.cs = np.zeros((n, N_CS))
+        self.y = np.zeros((n, N_Y))
+        self.res = np.zeros((n, N_RES))
+        self.rngs: list[np.random.Generator] = [np.random.default_rng(0) for _ in range(n)]
+        self.motions: list[BaseMotion | None] = [None] * n
+        self.stream = None
+
+    def _rows(self, given: np.ndarray | None, nominal: np.ndarray, name: str) -> np.ndarray:
+        if given is None:
+            return np.repeat(nominal[None], self.n_envs, axis=0)
+        rows = np.array(given, dtype=np.float64)
+        if rows.shape != (self.n_envs, nominal.size):
+            raise ValueError(
+                f"{name}: expected shape {(self.n_envs, nominal.size)}, got {rows.shape}"
+            )
+        return rows
+
+    @property
+    def time(self) -> np.ndarray:
+        """Simulated time of each environment, s (N,)."""
+        return self.stream.t.copy() if self.stream is not None else np.zeros(self.n_envs)
+
+    def reset(
+        self,
+        env: int,
+        motion: BaseMotion,
+        rng: np.random.Generator,
+        q0: Sequence[float] | None = None,
+    ) -> None:
+        """Start environment ``env`` at rest at ``q0`` (default ``sim.start_pose``) at t = 0 on
+        ``motion``; its sensor noise is drawn from ``rng`` from now on. The target X_T is the
+        tool point's true global position at t = 0 (global fixation)."""
+        q0 = np.asarray(self.config.sim.start_pose if q0 is None else q0, dtype=np.float64)
+        self.motions[env] = motion
+        self.rngs[env] = rng
+        if self.stream is None or not self._stream_fits(motion):
+            self._rebuild_stream(env, motion)
+        else:
+            self.stream.reset(env, motion)
+        base0 = motion(0.0)
+        self.plant.reset(q0, env)
+        xb, yb = self.plant.manipulator.tool_position(q0)
+        target = global_tool_position(xb, yb, base0[0], base0[3], self.mech_c[env, MECH_E])
+        cs = init_controller_state(np.array(target), self.plant.state[env, core.IPA : core.IPA + 3])
+        self.cs[env] = cs
+        ss = init_sensor_state(self.sp[env], q0, np.zeros(3), base0)
+        self.ss[env] = 0.0
+        self.ss[env, : ss.size] = ss
+        self.res[env] = 0.0
+        self.y[env] = 0.0
+
+    def _stream_fits(self, motion: BaseMotion) -> bool:
+        probe = make_stream([motion], self.dt_ctrl)
+        return type(probe) is type(self.stream) and (
+            not hasattr(probe, "omega") or probe.omega.shape[1] <= self.stream.omega.shape[1]
+        )
+
+    def _rebuild_stream(self, env: int, motion: BaseMotion) -> None:
+        """A new batch stream; the other members keep their sources and current times."""
+        sources = [m if m is not None else motion for m in self.motions]
+        old = self.stream
+        self.stream = make_stream(sources, self.dt_ctrl)
+        if old is not None:
+            for e in range(self.n_envs):
+                if e != env:
+                    self._seek(e, int(old.tick[e]))
+
+    def _seek(self, env: int, tick: int) -> None:
+        self.stream.reset(env, self.motions[env], tick * self.dt_ctrl)
+
+    def run(self, n_ticks: int | None = None, res: np.ndarray | None = None) -> np.ndarray:
+        """Advance every environment ``n_ticks`` controller ticks (default one agent period)
+        with the residual ``res`` (N, N_RES) held; returns the tick log (N, n, N_LOG) of
+        :mod:`heave_gym.core` (true global tool error, unclipped commands, q)."""
+        if self.stream is None or any(m is None for m in self.motions):
+            raise RuntimeError("run: reset every environment first")
+        n = self.ticks_per_agent if n_ticks is None else int(n_ticks)
+        if res is not None:
+            self.res[:] = res
+        tables = self.stream.next(n)
+        z = np.stack([g.standard_normal((n, N_NOISE)) for g in self.rngs])
+        log = np.empty((self.n_envs, n, core.N_LOG))
+        kernel = core.advance_closed_loop_parallel if self.n_envs > 1 else core.advance_closed_loop
+        p = self.plant
+        kernel(p._x, self.ss, self.cs, self.y, tables, z, self.res, p.mech, p.hyd, self.mech_c,
+               self.hyd_c, self.sp, self.cp, self.dt_ctrl, p.n_sub, log)  # fmt: skip
+        return log

@@ -1,0 +1,174 @@
+"""Repeatable gain search of the classical controller, on training wave seeds only.
+
+Coordinate search over a fixed grid, in three stages. A candidate's score is its mean RMS‖e‖
+(mm) over the training seeds of the moderate and rough sea states (30 s episodes), taken on
+the nominal plant and on a heavier, softer one (payload × 2, bulk modulus × 0.7, the
+controller keeping its nominal model), whichever is worse: gains on the edge of a hydraulic
+resonance score badly, so the winner keeps a stability margin. Stages:
+
+1. task-space gains K_p, K_d and the null-space gain k_0, valve PI at the starting guess;
+2. the valve PI, parametrised per joint as k_p,i = g · s_i (s_i the feed-forward slope
+   A_A/(K_v √(p_S/2)) of (22) at half supply) and k_i,i = k_p,i / T_i;
+3. K_p and k_0 again around the stage-2 optimum.
+
+Candidates whose smallest joint margin falls below ``--margin`` (fraction of the joint range)
+are infeasible. The script writes ``baselines/results/tuning/tuning.json`` and ``tuning.md``
+(every candidate's score) and prints the winner as parameter-file lines; the default
+``params.yaml`` carries them, and ``tests/test_controller.py`` checks that it does.
+
+    python scripts/tune_controller.py            # ~2-4 min on 2 cores
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import math
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+import heave_gym
+from heave_gym.controller import pack_controller
+from heave_gym.evaluation import Episode, rollout, split_seeds
+from heave_gym.hydraulics import AREA_A, K_VALVE, P_SUPPLY
+from heave_gym.io import write_json, write_text
+from heave_gym.plant import Plant
+
+OUT = Path(__file__).resolve().parents[1] / "baselines" / "results" / "tuning"
+PRESETS = ("moderate", "rough")
+STAGE1 = {"kp": [2.0, 3.0, 5.0, 8.0], "kd": [0.0, 0.3], "k0": [0.25, 0.5, 1.0]}
+STAGE2 = {"g": [0.0, 0.03, 0.1, 0.2, 0.4], "T": [0.05, 0.2, 1.0]}
+PERTURBED = {"manipulator.m_payload": 30.0, "hydraulics.bulk_modulus": 5.6e8}
+
+
+def ff_slopes(config: heave_gym.Config) -> np.ndarray:
+    """s_i = A_A / (K_v √(p_S/2)): valve opening per piston speed of (22), s/m."""
+    hyd = Plant(config, 1).hyd[0]
+    return hyd[:, AREA_A] / (hyd[:, K_VALVE] * np.sqrt(0.5 * hyd[:, P_SUPPLY]))
+
+
+def overrides(c: dict[str, float], slopes: np.ndarray) -> dict[str, object]:
+    """Parameter-file overrides of a candidate (kp, kd, k0, g, T)."""
+    kpv = c["g"] * slopes
+    return {
+        "controller.kp": c["kp"],
+        "controller.kd": c["kd"],
+        "controller.k0": c["k0"],
+        "controller.valve_kp": [float(v) for v in np.round(kpv, 4)],
+        "controller.valve_ki": [float(v) for v in np.round(kpv / c["T"], 4)],
+    }
+
+
+def score(
+    config: heave_gym.Config,
+    cands: list[dict[str, float]],
+    seeds: list[int],
+    duration: float,
+    margin: float,
+) -> list[dict[str, float]]:
+    """Every candidate's mean RMS‖e‖, worst margin and saturation over presets × seeds."""
+    slopes = ff_slopes(config)
+    cps = [pack_controller(heave_gym.load_config(overrides=overrides(c, slopes))) for c in cands]
+    episodes = [
+        Episode(p, s, cps[i], str(i)) for i, c in enumerate(cands) for p in PRESETS for s in seeds
+    ]
+    with tqdm(total=2 * len(episodes), unit="episode", leave=False) as bar:
+        per_plant = [
+            rollout(
+                config,
+                episodes,
+                duration=duration,
+                plant=plant,
+                tick=_ticker(bar, config, duration),
+            )
+            for plant in (None, heave_gym.load_config(overrides=PERTURBED))
+        ]
+    rows = []
+    for i, c in enumerate(cands):
+        mine = [[r.metrics for r in res if r.episode.label == str(i)] for res in per_plant]
+        rms = max(float(np.mean([m["rms_e"] for m in ms])) for ms in mine)
+        worst = min(m["min_margin"] for ms in mine for m in ms)
+        sat = max(float(np.mean([m["saturation"] for m in ms])) for ms in mine)
+        ok = worst >= margin and math.isfinite(rms)
+        rows.append(c | {"rms_e": rms, "min_margin": worst, "saturation": sat, "feasible": ok})
+    return rows
+
+
+def _ticker(bar: tqdm, config: heave_gym.Config, duration: float) -> Callable[[int], None]:
+    """Advance ``bar`` by episodes: a batch of n reports n / n_steps per agent step."""
+    n_steps = round(duration / config.sim.dt_agent)
+    return lambda n: bar.update(n / n_steps)
+
+
+def best(rows: list[dict[str, float]]) -> dict[str, float]:
+    feasible = [r for r in rows if r["feasible"]]
+    if not feasible:
+        raise SystemExit("tune: no feasible candidate (every one hits a joint margin)")
+    return min(feasible, key=lambda r: r["rms_e"])
+
+
+def refine(c: dict[str, float]) -> dict[str, list[float]]:
+    """Stage 3: K_p and k_0 at 0.7, 1 and 1.4 times their current values."""
+    return {name: [round(c[name] * f, 4) for f in (0.7, 1.0, 1.4)] for name in ("kp", "k0")}
+
+
+def grid(base: dict[str, float], axes: dict[str, list[float]]) -> list[dict[str, float]]:
+    keys = list(axes)
+    return [base | dict(zip(keys, vals, strict=True)) for vals in itertools.product(*axes.values())]
+
+
+def markdown(stages: list[list[dict[str, float]]]) -> str:
+    cols = ["kp", "kd", "k0", "g", "T", "rms_e", "min_margin", "saturation", "feasible"]
+    lines = ["# Gain search of the classical controller", ""]
+    lines += [
+        f"Score: mean RMS‖e‖ (mm) over {', '.join(PRESETS)} × the training seeds, the worse "
+        f"of the nominal plant and the perturbed one ({PERTURBED}); min_margin and saturation "
+        "are the worst over both. Produced by `python scripts/tune_controller.py`.",
+        "",
+    ]
+    for k, rows in enumerate(stages, 1):
+        lines += [f"## Stage {k}", "", "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+        for r in sorted(rows, key=lambda r: r["rms_e"]):
+            cells = [f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in cols]
+            lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--seeds", type=int, default=4, help="training seeds per sea state")
+    parser.add_argument("--duration", type=float, default=30.0, help="episode length, s")
+    parser.add_argument("--margin", type=float, default=0.05, help="smallest joint margin")
+    parser.add_argument("--out", type=Path, default=OUT, help="output folder")
+    args = parser.parse_args(argv)
+    config = heave_gym.load_config()
+    seeds = split_seeds("train", args.seeds)
+    start = {"kp": 5.0, "kd": 0.0, "k0": 0.5, "g": 0.1, "T": 0.2}
+    t0 = time.perf_counter()
+    stages: list[list[dict[str, float]]] = []
+    for k in (1, 2, 3):
+        axes = STAGE1 if k == 1 else STAGE2 if k == 2 else refine(start)
+        print(f"stage {k}: {math.prod(map(len, axes.values()))} candidates", file=sys.stderr)
+        rows = score(config, grid(start, axes), seeds, args.duration, args.margin)
+        stages.append(rows)
+        start = {key: best(rows)[key] for key in start}
+    win = best(stages[-1])
+    chosen = overrides(win, ff_slopes(config))
+    write_json(args.out / "tuning.json", {"score": "mean rms_e, mm", "presets": list(PRESETS),
+               "seeds": seeds, "duration": args.duration, "margin": args.margin,
+               "best": win, "overrides": chosen, "stages": stages})  # fmt: skip
+    write_text(args.out / "tuning.md", markdown(stages))
+    print(f"best: RMS {win['rms_e']:.3f} mm after {time.perf_counter() - t0:.0f} s; params.yaml:")
+    for key, value in chosen.items():
+        print(f"  {key}: {value}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
