@@ -2,8 +2,9 @@
 
 The benchmark (baselines/), the gain search (scripts/tune_controller.py) and the tests run
 their episodes here. An episode is fixed by its sea-state preset, its wave seed and its
-controller rows: :func:`episode_rngs` derives the wave and sensor-noise generators from the
-seed alone, so an episode gives the same numbers in any batch, any worker and any process.
+controller rows: :func:`heave_gym.simulation.episode_rngs` derives the wave and sensor-noise
+generators from the seed alone, so an episode gives the same numbers in any batch, any worker
+and any process.
 """
 
 from __future__ import annotations
@@ -17,10 +18,9 @@ from heave_gym import core
 from heave_gym.config import Config
 from heave_gym.metrics import error_metrics, joint_margin
 from heave_gym.plant import Plant
-from heave_gym.simulation import Simulation
-from heave_gym.waves import make_base_motion
+from heave_gym.simulation import Simulation, start_episode
 
-__all__ = ["SPLITS", "Episode", "EpisodeResult", "episode_rngs", "rollout", "split_seeds"]
+__all__ = ["SPLITS", "Episode", "EpisodeResult", "rollout", "split_seeds"]
 
 #: Disjoint wave-seed ranges: held-out evaluation (benchmark, agents' evaluation), validation
 #: (evaluation during training) and training (gain search, RL training).
@@ -28,12 +28,6 @@ SPLITS = {"test": 0, "validation": 10_000, "train": 100_000}
 
 TRACE_NAMES = ("t", "e_x", "e_y", "u1", "u2", "u3", "q1", "q2", "q3",
                "pA1", "pA2", "pA3", "pB1", "pB2", "pB3", "h", "phi")  # fmt: skip
-
-
-def episode_rngs(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
-    """(waves, sensors) generators of wave seed ``seed``, independent streams."""
-    waves, sensors = np.random.SeedSequence(int(seed)).spawn(2)
-    return np.random.default_rng(waves), np.random.default_rng(sensors)
 
 
 def split_seeds(split: str, n: int) -> list[int]:
@@ -82,8 +76,7 @@ def _batch(
         }
     sim = Simulation(config, n, cp=np.stack([ep.cp for ep in episodes]), **rows)
     for i, ep in enumerate(episodes):
-        waves, sensors = episode_rngs(ep.seed)
-        sim.reset(i, make_base_motion(config, waves, ep.preset), sensors)
+        start_episode(sim, i, ep.seed, ep.preset)
     m = sim.ticks_per_agent
     ramp = config.waves.ramp_time
     n_ticks = n_steps * m

@@ -155,3 +155,30 @@ controller:
   feedforward: {value: true, unit: "1", source: "paper (22), Fig. 5: valve feed-forward; false = PI-only ablation"}
   feedback: {value: true, unit: "1", source: "paper Fig. 5: PI feedback; false = feed-forward-only ablation"}
   passive: {value: false, unit: "1", source: "assumed: true holds the valves closed (the passive reference case)"}
+
+# --- the Gymnasium environment: action, observation, reward, randomisation (issue 5) ---
+env:
+  residual_mode: {value: valve, unit: "-", source: "assumed: where the agent's action enters (DESIGN.md): valve commands, joint-velocity reference or task-space velocity command", choices: [valve, joint_velocity, task_velocity]}
+  classical: {value: true, unit: "1", source: "assumed: true adds the action to the classical controller (residual); false makes it the whole signal at that level (pure RL)"}
+  residual_scale:
+    valve: {value: 0.2, unit: "1", source: "assumed: residual valve opening at |a| = 1, a fifth of the stroke: room to correct, too little to wreck the classical loop", gt: 0.0}
+    joint_velocity: {value: [0.1, 0.1, 0.05], unit: "rad/s, rad/s, m/s", source: "assumed: residual joint speeds at |a| = 1, about a sixth of the joint speed limits"}
+    task_velocity: {value: 0.05, unit: m/s, source: "assumed: residual tool speed at |a| = 1, about a third of the moderate sea's RMS heave rate", gt: 0.0}
+  pure_scale:
+    valve: {value: 1.0, unit: "1", source: "assumed: classical = false, valve mode: the action is the valve command itself", gt: 0.0}
+    joint_velocity: {value: [0.6, 0.6, 0.3], unit: "rad/s, rad/s, m/s", source: "assumed: classical = false: the joint speed limits qd_max"}
+    task_velocity: {value: 0.4, unit: m/s, source: "assumed: classical = false: tool speed at |a| = 1, above the rough sea's peak heave rate", gt: 0.0}
+  reward:
+    error_scale: {value: 0.005, unit: m, source: "assumed: e_scale of -(|e|/e_scale)^2; 5 mm, a few times the classical controller's RMS error", gt: 0.0}
+    action_weight: {value: 0.01, unit: "1", source: "assumed: weight of -mean(a^2), small against tracking", min: 0.0}
+    margin_weight: {value: 1.0, unit: "1", source: "assumed: weight of the joint-limit proximity term -sum max(0, 1 - m_i/m_0)^2", min: 0.0}
+    margin_threshold: {value: 0.1, unit: "1", source: "assumed: m_0, the joint margin (fraction of the range) under which the proximity term starts", gt: 0.0, max: 0.5}
+    failure_penalty: {value: 100.0, unit: "1", source: "assumed: reward -failure_penalty on the step that fails numerically (terminated)", min: 0.0}
+  render_trace: {value: 10.0, unit: s, source: "assumed: length of the error trace drawn by render()", gt: 0.0}
+  randomize:
+    enabled: {value: false, unit: "1", source: "assumed: domain randomisation off by default; ranges below, drawn per episode from the episode's seed"}
+    payload: {value: [5.0, 30.0], unit: kg, source: "assumed: payload mass range (nominal 15 kg)"}
+    friction_scale: {value: [0.5, 2.0], unit: "1", source: "assumed: factor on Coulomb, Stribeck and viscous friction: worn to new seals"}
+    bulk_modulus_scale: {value: [0.7, 1.2], unit: "1", source: "assumed: factor on the effective bulk modulus: air content and hose ageing; 1.2 keeps the explicit step stable"}
+    valve_gain_scale: {value: [0.85, 1.15], unit: "1", source: "assumed: factor on the valves' flow gains, within catalogue tolerance (+-10 %) and wear"}
+    sensor_noise_scale: {value: [0.5, 2.0], unit: "1", source: "assumed: factor on every sensor noise standard deviation (potentiometer, pressures, MRU)"}

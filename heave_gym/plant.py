@@ -61,7 +61,7 @@ class Plant:
 
     def _rows(self, given: np.ndarray | None, nominal: np.ndarray, name: str) -> np.ndarray:
         if given is None:
-            return np.ascontiguousarray(np.broadcast_to(nominal, (self.n_envs, *nominal.shape)))
+            return np.array(np.broadcast_to(nominal, (self.n_envs, *nominal.shape)))
         rows = np.ascontiguousarray(given, dtype=np.float64)
         if rows.shape != (self.n_envs, *nominal.shape):
             raise ValueError(
@@ -114,6 +114,8 @@ class Plant:
                 f"advance: u {u.shape} and tables {tables.shape} do not fit N = {self.n_envs}"
             )
         kernel = core.advance_open_loop_parallel if self.n_envs > 1 else core.advance_open_loop
+        tables = np.ascontiguousarray(tables, dtype=np.float64)  # one compiled layout only
+        u = np.ascontiguousarray(u, dtype=np.float64)
         kernel(self._x, tables, u, self.mech, self.hyd, self.dt_ctrl, self.n_sub)
 
     # --- named readouts (copies) -----------------------------------------------------------

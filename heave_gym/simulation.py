@@ -24,10 +24,20 @@ from heave_gym.controller import (
 )
 from heave_gym.kinematics import MECH_E
 from heave_gym.plant import Plant
+from heave_gym.randomize import Draw, apply_draw, draw
 from heave_gym.sensors import N_NOISE, N_Y, S_LATENCY, SS_RING, init_sensor_state, pack_sensors
-from heave_gym.waves import BaseMotion, make_stream
+from heave_gym.waves import BaseMotion, make_base_motion, make_stream
 
-__all__ = ["Simulation"]
+__all__ = ["Simulation", "episode_rngs", "start_episode"]
+
+
+def episode_rngs(
+    seed: int,
+) -> tuple[np.random.Generator, np.random.Generator, np.random.Generator]:
+    """(waves, sensors, randomisation) generators of episode seed ``seed``: independent
+    streams, each a function of the seed alone."""
+    children = np.random.SeedSequence(int(seed)).spawn(3)
+    return tuple(np.random.default_rng(c) for c in children)  # type: ignore[return-value]
 
 
 class Simulation:
@@ -59,7 +69,8 @@ class Simulation:
         nominal = Plant(config, 1)
         self.mech_c = np.repeat(nominal.mech, n, axis=0)
         self.hyd_c = np.repeat(nominal.hyd, n, axis=0)
-        self.sp = self._rows(sp, pack_sensors(config), "sp")
+        self.sp_nominal = pack_sensors(config)
+        self.sp = self._rows(sp, self.sp_nominal, "sp")
         self.cp = self._rows(cp, pack_controller(config), "cp")
         slots = int(self.sp[:, S_LATENCY].max()) + 1
         self.ss = np.zeros((n, SS_RING + 4 * slots))
@@ -150,3 +161,22 @@ class Simulation:
         kernel(p._x, self.ss, self.cs, self.y, tables, z, self.res, p.mech, p.hyd, self.mech_c,
                self.hyd_c, self.sp, self.cp, self.dt_ctrl, p.n_sub, log)  # fmt: skip
         return log
+
+
+def start_episode(
+    sim: Simulation, env: int, seed: int, preset: str | None = None, randomize: bool = False
+) -> Draw | None:
+    """Start environment ``env`` of ``sim`` on episode ``seed``: its waves (sea state
+    ``preset``, default ``waves.preset``), its sensor noise and, with ``randomize``, its plant
+    and sensor parameters drawn from ``env.randomize`` (else the nominal ones). Returns the
+    draw, if any. The env, the vectorized env and the evaluation all start episodes here.
+    """
+    waves, sensors, rand = episode_rngs(seed)
+    d = draw(sim.config, rand) if randomize else None
+    if d is not None:
+        mech, hyd, sp = apply_draw(d, sim.mech_c[env], sim.hyd_c[env], sim.sp_nominal)
+    else:
+        mech, hyd, sp = sim.mech_c[env], sim.hyd_c[env], sim.sp_nominal
+    sim.plant.mech[env], sim.plant.hyd[env], sim.sp[env] = mech, hyd, sp
+    sim.reset(env, make_base_motion(sim.config, waves, preset), sensors)
+    return d

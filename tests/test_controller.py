@@ -17,9 +17,9 @@ import pytest
 import heave_gym
 from heave_gym import controller as ctl
 from heave_gym import core
-from heave_gym.evaluation import Episode, episode_rngs, rollout, split_seeds
+from heave_gym.evaluation import Episode, rollout, split_seeds
 from heave_gym.metrics import compensation_ratio
-from heave_gym.simulation import Simulation
+from heave_gym.simulation import Simulation, episode_rngs
 from heave_gym.waves import make_base_motion
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -210,7 +210,7 @@ def test_ablations_pack_as_named() -> None:
 def test_passive_holds_valves_closed() -> None:
     cfg = heave_gym.load_config(overrides=ctl.ABLATIONS["passive"])
     sim = Simulation(cfg, 1)
-    waves, sensors = episode_rngs(0)
+    waves, sensors, _ = episode_rngs(0)
     sim.reset(0, make_base_motion(cfg, waves), sensors)
     log = np.concatenate([sim.run() for _ in range(100)], axis=1)
     assert np.all(log[..., core.LOG_U : core.LOG_U + 3] == 0.0)
@@ -235,7 +235,7 @@ def test_anti_windup_bounds_the_integrator() -> None:
 def test_step_of_the_target_is_reached_and_held() -> None:
     cfg = heave_gym.load_config(overrides=FIXED_BASE)
     sim = Simulation(cfg, 1)
-    waves, sensors = episode_rngs(0)
+    waves, sensors, _ = episode_rngs(0)
     sim.reset(0, make_base_motion(cfg, waves), sensors)
     for axis in (0, 1):
         sim.cs[0, ctl.CS_TARGET + axis] += 0.05
@@ -290,7 +290,7 @@ def test_batch_equals_single_runs() -> None:
     for n, envs in ((3, range(3)), (1, [0]), (1, [1]), (1, [2])):
         sim = Simulation(cfg, n)
         for i, seed in enumerate(envs):
-            waves, sensors = episode_rngs(seed)
+            waves, sensors, _ = episode_rngs(seed)
             sim.reset(i, make_base_motion(cfg, waves), sensors)
         logs.append(np.concatenate([sim.run() for _ in range(20)], axis=1))
     np.testing.assert_array_equal(logs[0], np.concatenate(logs[1:], axis=0))
