@@ -349,6 +349,15 @@ def _log_tick(
     out[LOG_E + 1] = cs[CS_TARGET + 1] - gy
 
 
+@kernel
+def _finite(x: np.ndarray) -> bool:
+    """All entries finite (a loop: no temporary array in the tick loop)."""
+    acc = 0.0
+    for v in x:
+        acc += v * 0.0  # inf * 0 and nan * 0 are nan
+    return acc == 0.0
+
+
 @entry
 def _closed_loop_one(
     x: np.ndarray,
@@ -386,7 +395,7 @@ def _closed_loop_one(
                         lp.lengths, lp.c, lp.u)  # fmt: skip
         rk4_tick(x, table, k, lp.u, mech, rows, dt_ctrl, n_sub, ws)
         _log_tick(x, table, k, cs, mech, log[k])
-        if not np.isfinite(x).all():
+        if not _finite(x):
             log[k + 1 :] = np.nan
             break
     y[:] = lp.y

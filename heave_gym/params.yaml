@@ -5,7 +5,7 @@
 # Floats with exponents need a dot (1.0e-4): YAML 1.1 reads 1e-4 as a string.
 
 sim:
-  dt_phys: {value: 2.5e-4, unit: s, source: "assumed: fixed integrator step, small against the fastest hydraulic mode", gt: 0.0, max: 0.01}
+  dt_phys: {value: 3.3333333333333335e-4, unit: s, source: "assumed: fixed RK4 step, 3 per controller tick: |lambda| dt_phys <= 1.8 for the fastest hydraulic mode (hydraulics.py), error vs Radau 1e-4 mm (tests/test_accuracy.py)", gt: 0.0, max: 0.01}
   dt_ctrl: {value: 1.0e-3, unit: s, source: "assumed: 1 kHz controller, as usual for servo-hydraulic motion control", gt: 0.0, max: 0.1}
   dt_agent: {value: 0.02, unit: s, source: "assumed: 50 Hz agent period (DESIGN.md)", gt: 0.0, max: 1.0}
   episode_duration: {value: 60.0, unit: s, source: "assumed: long enough for many wave periods at lab scale", gt: 0.0}
@@ -120,8 +120,8 @@ hydraulics:
   limits:
     relief_pressure: {value: 1.3e+7, unit: Pa, source: "assumed: cylinder port relief 30 % above supply", gt: 0.0}
     floor_pressure: {value: 1.0e+5, unit: Pa, source: "assumed: anti-cavitation check valves from the return line crack 1 bar below it", gt: 0.0}
-    relief_gain: {value: [4.0e-10, 4.0e-10, 3.0e-10], unit: m^3/(s Pa), source: "assumed: ~20 L/min per bar of override, limited by |lambda| dt_phys < 2", gt: 0.0}
-    cavitation_gain: {value: [4.0e-10, 4.0e-10, 3.0e-10], unit: m^3/(s Pa), source: "assumed: anti-cavitation check valve, limited like the relief gain", gt: 0.0}
+    relief_gain: {value: [2.5e-10, 2.5e-10, 2.0e-10], unit: m^3/(s Pa), source: "assumed: ~15 L/min per bar of override, limited by |lambda| dt_phys < 1.5", gt: 0.0}
+    cavitation_gain: {value: [2.5e-10, 2.5e-10, 2.0e-10], unit: m^3/(s Pa), source: "assumed: anti-cavitation check valve, limited like the relief gain", gt: 0.0}
     ramp_width: {value: 5.0e+4, unit: Pa, source: "assumed: 0.5 bar C1 transition of relief and anti-cavitation opening", gt: 0.0}
     guard_band: {value: 1.0e+6, unit: Pa, source: "assumed: integrator clamp 10 bar outside [floor, relief], beyond the ODE's own overshoot Q/G", gt: 0.0}
   check:
@@ -144,9 +144,9 @@ sensors:
 # --- classical controller: tool-point control (paper section 2.3, Figs. 5-6) (issue 4) ---
 # Gains from scripts/tune_controller.py on training seeds (results in baselines/results/tuning/).
 controller:
-  kp: {value: 3.0, unit: 1/s, source: "assumed: task-space position gain K_p (Fig. 6); tuned", min: 0.0}
+  kp: {value: 4.2, unit: 1/s, source: "assumed: task-space position gain K_p (Fig. 6); tuned", min: 0.0}
   kd: {value: 0.0, unit: "1", source: "assumed: task-space velocity gain K_d (Fig. 6); tuned", min: 0.0}
-  k0: {value: 0.175, unit: 1/s, source: "assumed: null-space gain k_0 of q0_dot = -k_0 dh/dq, (13)-(15); tuned", min: 0.0}
+  k0: {value: 0.35, unit: 1/s, source: "assumed: null-space gain k_0 of q0_dot = -k_0 dh/dq, (13)-(15); tuned", min: 0.0}
   valve_kp: {value: [0.3154, 0.6308, 0.2464], unit: s/m, source: "assumed: PI proportional gain on cylinder velocity error (Fig. 5), 0.1x the feed-forward slope (22) at half supply; tuned"}
   valve_ki: {value: [0.3154, 0.6308, 0.2464], unit: 1/m, source: "assumed: PI integral gain on cylinder velocity error (Fig. 5), valve_kp / (1 s); tuned"}
   pressure_cutoff: {value: 2.0, unit: Hz, source: "assumed: low-pass of the measured p_A in the feed-forward (22); far below the 8-12 Hz hydraulic modes, above the 0.3-1 Hz waves", gt: 0.0}

@@ -80,6 +80,7 @@ class Simulation:
         self.rngs: list[np.random.Generator] = [np.random.default_rng(0) for _ in range(n)]
         self.motions: list[BaseMotion | None] = [None] * n
         self.stream = None
+        self._buffers: tuple[np.ndarray, np.ndarray] | None = None
 
     def _rows(self, given: np.ndarray | None, nominal: np.ndarray, name: str) -> np.ndarray:
         if given is None:
@@ -148,13 +149,17 @@ class Simulation:
         """Advance every environment ``n_ticks`` controller ticks (default one agent period)
         with the residual ``res`` (N, N_RES) held; returns the tick log (N, n, N_LOG) of
         :mod:`heave_gym.core` (true global tool error, unclipped commands, q)."""
-        if self.stream is None or any(m is None for m in self.motions):
+        if self.stream is None or None in self.motions:
             raise RuntimeError("run: reset every environment first")
         n = self.ticks_per_agent if n_ticks is None else int(n_ticks)
         if res is not None:
             self.res[:] = res
-        tables = self.stream.next(n)
-        z = np.stack([g.standard_normal((n, N_NOISE)) for g in self.rngs])
+        if self._buffers is None or self._buffers[0].shape[1] != n + 1:
+            self._buffers = (np.empty((self.n_envs, n + 1, 6)), np.empty((self.n_envs, n, N_NOISE)))
+        tables, z = self._buffers  # consumed by the kernel below, never handed out
+        self.stream.next(n, tables)
+        for i, g in enumerate(self.rngs):
+            g.standard_normal(out=z[i])
         log = np.empty((self.n_envs, n, core.N_LOG))
         kernel = core.advance_closed_loop_parallel if self.n_envs > 1 else core.advance_closed_loop
         p = self.plant

@@ -145,8 +145,8 @@ def test_rk4_error_shrinks_at_fourth_order():
     cfg = load_config()
     sc = scenario(cfg, 0.5, held_open)
     ref = reference_states(sc.plant, sc.motion, sc.x0, sc.t0, sc.u)
-    fine = compiled_states(sc.plant, sc.x0, sc.table, sc.u)
-    coarse_plant = Plant(load_config(overrides={"sim.dt_phys": 2.0 * cfg.sim.dt_phys}))
-    coarse = compiled_states(coarse_plant, sc.x0, sc.table, sc.u)
+    coarse = compiled_states(sc.plant, sc.x0, sc.table, sc.u)  # the default dt_phys
+    fine_plant = Plant(load_config(overrides={"sim.dt_phys": 0.5 * cfg.sim.dt_phys}))
+    fine = compiled_states(fine_plant, sc.x0, sc.table, sc.u)
     ratios = np.divide(errors(sc.plant, coarse, ref), errors(sc.plant, fine, ref))
     assert np.all((ratios > 8.0) & (ratios < 32.0)), f"error ratios (tool, pressure): {ratios}"

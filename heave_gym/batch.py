@@ -1,0 +1,158 @@
+"""N episodes of the task stepped together: the engine under every environment class.
+
+:class:`EnvBatch` owns a :class:`~heave_gym.simulation.Simulation` of N environments and a
+:class:`~heave_gym.task.Task`; :class:`heave_gym.env.HeaveCompEnv` is a batch of one, and the
+vectorized environments of :mod:`heave_gym.vector` adapt it to Gymnasium's and
+stable-baselines3's vector APIs. So the single and the vectorized environments share every
+line of physics, control, observation, reward and seeding.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from heave_gym import core
+from heave_gym.config import Config
+from heave_gym.randomize import check_ranges
+from heave_gym.sensors import Y_PA, Y_PB, Y_Q
+from heave_gym.simulation import Simulation, start_episode
+from heave_gym.task import Task
+
+__all__ = ["DRAWN_SEEDS", "EnvBatch"]
+
+#: wave seeds an environment draws by itself: the training split of
+#: :data:`heave_gym.evaluation.SPLITS` and above (held-out seeds lie below)
+DRAWN_SEEDS = (100_000, 2**31 - 1)
+OPTIONS = ("sea_state", "wave_seed")
+
+
+class EnvBatch:
+    """N environments of one configuration, residual mode and action scale."""
+
+    def __init__(
+        self,
+        config: Config,
+        n_envs: int,
+        *,
+        residual_mode: str | None = None,
+        residual_scale: float | Sequence[float] | None = None,
+        classical: bool | None = None,
+        sea_state: str | None = None,
+        randomize: bool | None = None,
+    ) -> None:
+        check_ranges(config)
+        if sea_state is not None:
+            config.replace({"waves.preset": sea_state})  # validates the name (ConfigError)
+        self.config = config
+        mode = config.env.residual_mode if residual_mode is None else residual_mode
+        classic = config.env.classical if classical is None else bool(classical)
+        self.task = Task(config, mode, classic, residual_scale)
+        self.sea_state = sea_state
+        self.randomize = config.env.randomize.enabled if randomize is None else bool(randomize)
+        self.n = n_envs
+        self.sim = Simulation(config, n_envs)
+        self.sim.cp[:] = self.task.controller_rows(self.sim.cp)
+        self.dt = float(config.sim.dt_agent)
+        self.max_steps = round(config.sim.episode_duration / self.dt)
+        self.fail_reward = -float(config.env.reward.failure_penalty)
+        self._res = np.zeros_like(self.sim.res)
+        self.prev = np.zeros((n_envs, self.task.size))
+        self.obs = np.zeros((n_envs, *self.task.observation_space.shape), np.float32)
+        self.steps = np.zeros(n_envs, np.int64)
+        self.failed = np.zeros(n_envs, bool)
+        self.tool_error = np.zeros((n_envs, 2))
+        self.started = np.zeros(n_envs, bool)
+        self.episode_seed = np.full(n_envs, -1, np.int64)
+
+    def reset_env(
+        self, i: int, rng: np.random.Generator, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start a new episode in environment ``i``; its wave seed is ``options["wave_seed"]``
+        or drawn from ``rng``. Returns the first observation (a copy) and the info."""
+        options = dict(options or {})
+        unknown = sorted(set(options) - set(OPTIONS))
+        if unknown:
+            raise ValueError(f"options: unknown keys {unknown}; known: {', '.join(OPTIONS)}")
+        seed = options.get("wave_seed")
+        if seed is None:
+            seed = int(rng.integers(*DRAWN_SEEDS))
+        elif int(seed) < 0:
+            raise ValueError(f"options['wave_seed']: expected a seed >= 0, got {seed}")
+        preset = options.get("sea_state") or self.sea_state
+        draw = start_episode(self.sim, i, int(seed), preset, self.randomize)
+        self.episode_seed[i] = int(seed)
+        self.prev[i] = 0.0
+        self.steps[i], self.failed[i], self.started[i] = 0, False, True
+        self.tool_error[i] = 0.0
+        self.sim.y[i] = self._rest_measurement(i)
+        self.obs[i] = self.task.observe(
+            self.sim.y[i : i + 1], self.sim.cs[i : i + 1], self.prev[i : i + 1]
+        )[0]
+        info: dict[str, Any] = {
+            "wave_seed": int(seed),
+            "sea_state": preset or self.config.waves.preset,
+        }
+        if draw is not None:
+            info["randomization"] = draw._asdict()
+        return self.obs[i].copy(), info
+
+    def discard(self, i: int) -> None:
+        """Let environment ``i`` be stepped once more although its episode ended (its result
+        is thrown away by the caller, who resets it next): a failed state is replaced by the
+        rest state so the compiled step stays finite."""
+        if self.failed[i]:
+            self.sim.plant._x[i] = self.sim.plant.rest_state(self.config.sim.start_pose, i)
+            self.failed[i] = False
+
+    def _rest_measurement(self, i: int) -> np.ndarray:
+        """The sensor vector before the first tick: the exact rest state on a level base."""
+        x = self.sim.plant.state[i]
+        y = np.zeros(self.sim.y.shape[1])
+        y[Y_Q : Y_Q + 3] = x[core.IQ : core.IQ + 3]
+        y[Y_PA : Y_PA + 3] = x[core.IPA : core.IPA + 3]
+        y[Y_PB : Y_PB + 3] = x[core.IPB : core.IPB + 3]
+        return y
+
+    def step(
+        self, actions: np.ndarray, checked: bool = False
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """Advance every environment one agent period with ``actions`` (N, size); ``checked``:
+        they already passed :meth:`Task.check_action`.
+
+        Returns observations (N, n_obs) (a fresh array), rewards, terminated, truncated (N,)
+        and info arrays: tool_error (N, 2), reward_tracking, reward_action,
+        reward_joint_limit, time (N,), and failure (N,) strings ("" when none) when some
+        environment failed.
+        """
+        if not self.started.all():
+            raise RuntimeError("step: call reset() first")
+        if self.failed.any():
+            raise RuntimeError("step: an episode ended with a numerical failure; reset it first")
+        a = actions if checked else self.task.check_action(actions, self.n)
+        self.task.residual(a, self._res)
+        log = self.sim.run(res=self._res)
+        self.steps += 1
+        finite = np.isfinite(self.sim.plant._x).all(axis=1)
+        terms = self.task.reward_terms(log, a)
+        reward = terms[0] + terms[1] + terms[2]
+        self.prev[:] = a
+        obs = self.task.observe(self.sim.y, self.sim.cs, self.prev)
+        info = {"reward_tracking": terms[0], "reward_action": terms[1],
+                "reward_joint_limit": terms[2], "time": self.steps * self.dt}  # fmt: skip
+        if finite.all():
+            self.tool_error[:] = log[:, -1, core.LOG_E : core.LOG_E + 2]
+        else:
+            bad = ~finite
+            self.failed |= bad
+            obs[bad] = self.obs[bad]
+            reward[bad] = self.fail_reward
+            terms[:, bad] = 0.0
+            self.tool_error[finite] = log[finite, -1, core.LOG_E : core.LOG_E + 2]
+            info["failure"] = np.where(bad, "non-finite plant state (the integrator diverged)", "")
+        info["tool_error"] = self.tool_error.copy()
+        self.obs = obs
+        truncated = (self.steps >= self.max_steps) & finite
+        return obs.copy(), reward, ~finite, truncated, info

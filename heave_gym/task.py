@@ -1,0 +1,185 @@
+"""The task on top of the physics (dm_control's split): action, observation, reward, episode.
+
+:class:`Task` is batched like :class:`heave_gym.simulation.Simulation`: it turns N agent
+actions into the compiled loop's residual rows, and the loop's sensor vector, controller
+outputs and tick log into N observations and rewards. The single environment
+(:mod:`heave_gym.env`) and the vectorized one (:mod:`heave_gym.vector`) share it line for line.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from gymnasium import spaces
+
+from heave_gym import controller as ctl
+from heave_gym import core
+from heave_gym._jit import entry
+from heave_gym.config import Config, ConfigError
+
+__all__ = ["MODES", "OBS_CLIP", "Task", "observation_names"]
+
+#: residual mode → (first index in the residual row, action size)
+MODES = {"task_velocity": (ctl.RES_TASK, 2), "joint_velocity": (ctl.RES_JOINT, 3),
+         "valve": (ctl.RES_VALVE, 3)}  # fmt: skip
+_LEVEL_FLAG = {"task_velocity": ctl.CP_TASK_ON, "joint_velocity": ctl.CP_JOINT_ON,
+               "valve": ctl.CP_VALVE_ON}  # fmt: skip
+OBS_CLIP = 10.0  # the observation space is [-OBS_CLIP, OBS_CLIP]^n; values are clipped to it
+
+
+def observation_names(n_action: int) -> list[str]:
+    """Names of the observation entries (the env docstring's table, in order)."""
+    return [
+        "q1", "q2", "q3", "qd1", "qd2", "qd3", "pA1", "pA2", "pA3", "pB1", "pB2", "pB3",
+        "h", "hd", "phi", "phid", "ex_hat", "ey_hat", "xd_ref", "yd_ref",
+        "qd_ref1", "qd_ref2", "qd_ref3", "u1", "u2", "u3",
+        *(f"a_prev{i + 1}" for i in range(n_action)),
+    ]  # fmt: skip
+
+
+class Task:
+    """Action, observation and reward of N environments for one residual ``mode``.
+
+    ``scale`` overrides the action scale (a float or one value per action entry); by default
+    it is ``env.residual_scale.<mode>`` (residual) or ``env.pure_scale.<mode>`` (pure RL).
+    """
+
+    def __init__(
+        self,
+        config: Config,
+        mode: str,
+        classical: bool,
+        scale: float | Sequence[float] | None = None,
+    ) -> None:
+        if mode not in MODES:
+            raise ConfigError(f"env.residual_mode: {mode!r} is not one of {', '.join(MODES)}")
+        self.config, self.mode, self.classical = config, mode, bool(classical)
+        self.offset, self.size = MODES[mode]
+        section = config.env.residual_scale if classical else config.env.pure_scale
+        raw = section[mode] if scale is None else scale
+        s = np.broadcast_to(np.asarray(raw, dtype=np.float64), (self.size,)).copy()
+        if not np.all(np.isfinite(s) & (s > 0.0)):
+            raise ValueError(f"residual_scale: expected positive finite values, got {raw!r}")
+        self.scale = s
+        self.action_space = spaces.Box(-1.0, 1.0, (self.size,), np.float32)
+        n_obs = len(observation_names(self.size))
+        self.observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, (n_obs,), np.float32)
+        self._norm = self._normalisation(n_obs)
+        r, man = config.env.reward, config.manipulator
+        self._reward = np.array([1.0 / r.error_scale**2, r.action_weight, r.margin_weight,
+                                 r.margin_threshold, *man.q_min, *man.q_max])  # fmt: skip
+
+    def _normalisation(self, n_obs: int) -> tuple[np.ndarray, np.ndarray]:
+        """(offset, 1/scale) per observation entry: (raw − offset) / scale is O(1)."""
+        c = self.config
+        man, plat = c.manipulator, c.platform
+        q_lo, q_hi = np.asarray(man.q_min), np.asarray(man.q_max)
+        qd = np.asarray(man.qd_max)
+        p_s = c.hydraulics.supply_pressure
+        offset, scale = np.zeros(n_obs), np.ones(n_obs)
+        offset[0:3], scale[0:3] = 0.5 * (q_lo + q_hi), 0.5 * (q_hi - q_lo)
+        scale[3:6] = qd
+        offset[6:12], scale[6:12] = 0.5 * p_s, 0.5 * p_s
+        scale[12:16] = (plat.heave_max, plat.heave_rate_max, plat.pitch_max, plat.pitch_rate_max)
+        scale[16:18] = c.env.reward.error_scale
+        scale[18:20] = plat.heave_rate_max
+        scale[20:23] = qd
+        scale[23:] = 1.0  # valve commands and previous actions are already in [-1, 1]
+        return offset, 1.0 / scale
+
+    # --- control ---------------------------------------------------------------------------
+
+    def controller_rows(self, cp: np.ndarray) -> np.ndarray:
+        """Controller rows with the classical part of the action's level switched off when
+        ``classical`` is False (pure RL)."""
+        cp = cp.copy()
+        if not self.classical:
+            cp[:, _LEVEL_FLAG[self.mode]] = 0.0
+        return cp
+
+    def check_action(self, action: np.ndarray, n_envs: int | None) -> np.ndarray:
+        """float64 actions of shape (size,) or (N, size), clipped to [-1, 1], or ValueError."""
+        a = np.asarray(action, dtype=np.float64)
+        want = (self.size,) if n_envs is None else (n_envs, self.size)
+        if a.shape != want:
+            raise ValueError(f"action: expected shape {want} ({self.mode} mode), got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action: non-finite values {a.tolist()}")
+        return np.clip(a, -1.0, 1.0)
+
+    def residual(self, actions: np.ndarray, out: np.ndarray) -> None:
+        """Write scaled actions (N, size) into residual rows ``out`` (N, N_RES)."""
+        out[:] = 0.0
+        out[:, self.offset : self.offset + self.size] = actions * self.scale
+
+    # --- observation and reward ------------------------------------------------------------
+
+    def observe(self, y: np.ndarray, cs: np.ndarray, prev_action: np.ndarray) -> np.ndarray:
+        """Observations (N, n_obs) float32 from sensors ``y``, controller state ``cs`` and the
+        previous actions: a fresh array, finite, clipped into the observation space."""
+        obs = np.empty((y.shape[0], self._norm[0].size), np.float32)
+        _observe(y, cs, prev_action, self._norm[0], self._norm[1], obs)
+        return obs
+
+    def reward_terms(self, log: np.ndarray, actions: np.ndarray) -> dict[str, np.ndarray]:
+        """The reward's terms (N,) each: tracking −mean over the period's ticks of
+        (‖e‖/e_scale)², action −w_a mean(a²), joint limit −w_m Σ_i max(0, 1 − m_i/m_0)² with
+        m_i the joint's margin to its nearer limit over its range at the step's end.
+        Rows of the (3, N) result: tracking, action, joint_limit."""
+        terms = np.empty((3, log.shape[0]))
+        _reward_terms(log, actions, self._reward, terms)
+        return terms
+
+
+@entry
+def _observe(
+    y: np.ndarray,
+    cs: np.ndarray,
+    prev: np.ndarray,
+    offset: np.ndarray,
+    inv_scale: np.ndarray,
+    obs: np.ndarray,
+) -> None:
+    """Observation rows (table of :mod:`heave_gym.env`): normalised, finite, clipped."""
+    n_prev = prev.shape[1]
+    raw = np.empty(26 + n_prev)
+    for e in range(y.shape[0]):
+        for i in range(16):  # q, q̇, p_A, p_B, MRU (h, ḣ, φ, φ̇): the sensor vector's order
+            raw[i] = y[e, i]
+        for i in range(2):
+            raw[16 + i] = cs[e, ctl.CS_XERR + i]
+            raw[18 + i] = cs[e, ctl.CS_XDREF + i]
+        for i in range(3):
+            raw[20 + i] = cs[e, ctl.CS_QDREF + i]
+            raw[23 + i] = min(max(cs[e, ctl.CS_U + i], -1.0), 1.0)
+        for i in range(n_prev):
+            raw[26 + i] = prev[e, i]
+        for i in range(raw.size):
+            v = (raw[i] - offset[i]) * inv_scale[i]
+            if not np.isfinite(v):
+                v = 0.0 if np.isnan(v) else OBS_CLIP * np.sign(v)
+            obs[e, i] = min(max(v, -OBS_CLIP), OBS_CLIP)
+
+
+@entry
+def _reward_terms(log: np.ndarray, a: np.ndarray, rw: np.ndarray, out: np.ndarray) -> None:
+    """Rows of ``out`` (3, N): tracking, action, joint-limit terms; ``rw`` = (1/e_scale², w_a,
+    w_m, m_0, q_min[3], q_max[3])."""
+    n_ticks = log.shape[1]
+    for e in range(log.shape[0]):
+        acc = 0.0
+        for k in range(n_ticks):
+            acc += log[e, k, core.LOG_E] ** 2 + log[e, k, core.LOG_E + 1] ** 2
+        out[0, e] = -acc / n_ticks * rw[0]
+        acc = 0.0
+        for i in range(a.shape[1]):
+            acc += a[e, i] ** 2
+        out[1, e] = -rw[1] * acc / a.shape[1]
+        acc = 0.0
+        for i in range(3):
+            q = log[e, n_ticks - 1, core.LOG_Q + i]
+            lo, hi = rw[4 + i], rw[7 + i]
+            margin = min(q - lo, hi - q) / (hi - lo)
+            acc += max(0.0, 1.0 - margin / rw[3]) ** 2
+        out[2, e] = -rw[2] * acc
