@@ -40,17 +40,18 @@ class EnvBatch:
         residual_mode: str | None = None,
         residual_scale: float | Sequence[float] | None = None,
         classical: bool | None = None,
-        sea_state: str | None = None,
+        sea_state: str | Sequence[str] | None = None,
         randomize: bool | None = None,
     ) -> None:
         check_ranges(config)
-        if sea_state is not None:
-            config.replace({"waves.preset": sea_state})  # validates the name (ConfigError)
+        states = [sea_state] if isinstance(sea_state, str) else list(sea_state or [])
+        for name in states:
+            config.replace({"waves.preset": name})  # validates the name (ConfigError)
+        self.sea_states = states
         self.config = config
         mode = config.env.residual_mode if residual_mode is None else residual_mode
         classic = config.env.classical if classical is None else bool(classical)
         self.task = Task(config, mode, classic, residual_scale)
-        self.sea_state = sea_state
         self.randomize = config.env.randomize.enabled if randomize is None else bool(randomize)
         self.n = n_envs
         self.sim = Simulation(config, n_envs)
@@ -66,6 +67,7 @@ class EnvBatch:
         self.tool_error = np.zeros((n_envs, 2))
         self.started = np.zeros(n_envs, bool)
         self.episode_seed = np.full(n_envs, -1, np.int64)
+        self.last_log = np.zeros((n_envs, 0, core.N_LOG))
 
     def reset_env(
         self, i: int, rng: np.random.Generator, options: dict[str, Any] | None = None
@@ -81,7 +83,7 @@ class EnvBatch:
             seed = int(rng.integers(*DRAWN_SEEDS))
         elif int(seed) < 0:
             raise ValueError(f"options['wave_seed']: expected a seed >= 0, got {seed}")
-        preset = options.get("sea_state") or self.sea_state
+        preset = options.get("sea_state") or self._pick_sea_state(rng)
         draw = start_episode(self.sim, i, int(seed), preset, self.randomize)
         self.episode_seed[i] = int(seed)
         self.prev[i] = 0.0
@@ -98,6 +100,13 @@ class EnvBatch:
         if draw is not None:
             info["randomization"] = draw._asdict()
         return self.obs[i].copy(), info
+
+    def _pick_sea_state(self, rng: np.random.Generator) -> str | None:
+        """The episode's sea state: the one given, one of several drawn from ``rng``, or
+        None (``waves.preset``)."""
+        if len(self.sea_states) > 1:
+            return self.sea_states[int(rng.integers(len(self.sea_states)))]
+        return self.sea_states[0] if self.sea_states else None
 
     def discard(self, i: int) -> None:
         """Let environment ``i`` be stepped once more although its episode ended (its result
@@ -134,6 +143,7 @@ class EnvBatch:
         a = actions if checked else self.task.check_action(actions, self.n)
         self.task.residual(a, self._res)
         log = self.sim.run(res=self._res)
+        self.last_log = log  # the period's tick log (N, ticks, N_LOG): evaluation reads it
         self.steps += 1
         finite = np.isfinite(self.sim.plant._x).all(axis=1)
         terms = self.task.reward_terms(log, a)

@@ -1,8 +1,13 @@
 """Command line: ``heave-gym COMMAND [options]`` (console script, see pyproject.toml).
 
 Commands:
-    seastates   plot each sea-state preset's platform heave and pitch (like the paper's
-                Fig. 7) and print the presets' full- and lab-scale figures.
+    seastates    plot each sea-state preset's platform heave and pitch (like the paper's
+                 Fig. 7) and print the presets' full- and lab-scale figures.
+    benchmark    the classical controller, its ablations and the passive case on held-out
+                 waves: table, JSON and plots (the main job).
+    operability  compensation ratio and joint margin over a grid of Hs × T1 (weather window).
+    train        a residual RL agent (SAC, TD3, PPO) on top of the classical controller.
+    evaluate     a trained agent beside the classical controller, pure RL and passive.
 
 Each command is a ``_add_<name>(subparsers)`` that registers its parser and a
 ``_cmd_<name>(args) -> int`` handler; outputs are written atomically (:func:`write_atomic`).
@@ -12,15 +17,20 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NoReturn
 
 import numpy as np
+import yaml
 
 from heave_gym import __version__
 from heave_gym.config import Config, ConfigError, load_config
+from heave_gym.controller import ABLATIONS
+from heave_gym.evaluation import split_seeds
 from heave_gym.io import write_atomic
 from heave_gym.waves import make_base_motion, seastate_summary
 
@@ -164,6 +174,451 @@ def _cmd_seastates(args: argparse.Namespace) -> int:
     return 0
 
 
+# --- benchmark and operability ---------------------------------------------------------------
+
+
+class _OneLineParser(argparse.ArgumentParser):
+    """Bad options give one line naming the option (and exit status 2), not the usage."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _names(choices: Sequence[str], what: str) -> Callable[[str], list[str]]:
+    def parse(text: str) -> list[str]:
+        names = [n.strip() for n in text.split(",") if n.strip()]
+        bad = [n for n in names if n not in choices]
+        if bad or not names:
+            raise argparse.ArgumentTypeError(
+                f"{', '.join(bad) or 'nothing'} not among the {what}: {', '.join(choices)}"
+            )
+        return list(dict.fromkeys(names))
+
+    return parse
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def _floats(text: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        values = []
+    if not values or not all(math.isfinite(v) and v > 0.0 for v in values):
+        raise argparse.ArgumentTypeError(f"expected comma-separated positive numbers, got {text!r}")
+    return values
+
+
+def _assignment(text: str) -> tuple[str, object]:
+    key, sep, value = text.partition("=")
+    if not sep or not key.strip():
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    return key.strip(), yaml.safe_load(value)
+
+
+def _sweep_options(p: argparse.ArgumentParser, seeds: int, out: str) -> None:
+    p.add_argument(
+        "--seeds",
+        type=_positive_int,
+        default=seeds,
+        help=f"number of held-out wave seeds (the test split 0..N-1; default {seeds})",
+    )
+    p.add_argument(
+        "--duration",
+        type=_positive_float,
+        default=None,
+        help="episode length in s (default: sim.episode_duration)",
+    )
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        type=_assignment,
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="parameter override, repeatable (e.g. --set hydraulics.supply_pressure=1.2e7)",
+    )
+    p.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=os.cpu_count() or 1,
+        help="worker processes (default: one per CPU); results do not depend on it",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path(out),
+        help=f"output folder (default {out}); finished runs are kept and resumed",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _with_config(p)  # fmt: skip
+
+
+def _checked_overrides(args: argparse.Namespace) -> tuple[Config, dict[str, object]]:
+    overrides = dict(args.overrides)
+    config = load_config(args.config, overrides=overrides or None)
+    return config, overrides
+
+
+def _progress(args: argparse.Namespace, label: str) -> tuple[Callable[[int, int], None], Callable]:
+    from tqdm import tqdm
+
+    bar = tqdm(total=0, unit="run", desc=label, disable=args.no_progress, file=sys.stderr)
+
+    def update(done: int, total: int) -> None:
+        bar.total = total
+        bar.n = done
+        bar.refresh()
+
+    return update, bar.close
+
+
+def _add_benchmark(sub: argparse._SubParsersAction) -> None:
+    presets = list(load_config().waves.presets)
+    p = sub.add_parser(
+        "benchmark", help="benchmark the classical controller and its ablations (main job)",
+        description="Run the classical controller, each ablation and the passive case (valves "
+        "closed) on held-out wave seeds; print a table (mean and 95%% CI over seeds) and write "
+        "summary.json, summary.md, per-run JSON and plots into the output folder.",
+    )  # fmt: skip
+    p.add_argument(
+        "--sea-states",
+        type=_names(presets, "sea states"),
+        default=None,
+        help=f"comma-separated presets (default: waves.preset); of {', '.join(presets)}",
+    )
+    p.add_argument(
+        "--controllers",
+        type=_names(list(ABLATIONS), "controllers"),
+        default=list(ABLATIONS),
+        help=f"comma-separated (default all): {', '.join(ABLATIONS)}; the passive "
+        "case always runs (the ratio needs it)",
+    )
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")  # fmt: skip
+    _sweep_options(p, seeds=20, out="results/benchmark")
+    p.set_defaults(func=_cmd_benchmark)
+
+
+def _cmd_benchmark(args: argparse.Namespace) -> int:
+    from heave_gym.benchmark import Run, aggregate, run_sweep, summary_markdown, write_summary
+
+    config, overrides = _checked_overrides(args)
+    presets = args.sea_states or [config.waves.preset]
+    controllers = list(dict.fromkeys([*args.controllers, "passive"]))
+    seeds = split_seeds("test", args.seeds)
+    duration = args.duration or config.sim.episode_duration
+    runs = [Run("default", p, c, s) for p in presets for c in controllers for s in seeds]
+    traces = [Run("default", p, c, seeds[0]).key for p in presets for c in controllers]
+    update, close = _progress(args, "benchmark")
+    start = time.perf_counter()
+    try:
+        records = run_sweep(str(args.config) if args.config else None, {"default": overrides},
+                            runs, duration, args.out, workers=args.workers, traces=traces,
+                            progress=update)  # fmt: skip
+    finally:
+        close()
+    results = aggregate(records, "default", presets, controllers, seeds)
+    markdown = summary_markdown(results, len(seeds), duration)
+    summary = {"command": " ".join(["heave-gym", *sys.argv[1:]]) if sys.argv else "",
+               "seeds": seeds, "duration": duration, "overrides": overrides,
+               "controllers": controllers, "sea_states": presets, "results": results}  # fmt: skip
+    write_summary(args.out, summary, markdown)
+    print(markdown)
+    if not args.no_plots:
+        _benchmark_plots(args.out, config, presets, controllers, seeds[0], summary)
+    print(
+        f"wrote {args.out}/ (summary.json, summary.md, runs/, plots) in "
+        f"{time.perf_counter() - start:.0f} s"
+    )
+    return 0
+
+
+def _benchmark_plots(
+    out: Path,
+    config: Config,
+    presets: list[str],
+    controllers: list[str],
+    seed: int,
+    summary: dict,
+) -> None:
+    from heave_gym import plots
+    from heave_gym.benchmark import Run, load_trace
+
+    man = config.manipulator
+    for preset in presets:
+        tr = {c: load_trace(out, Run("default", preset, c, seed)) for c in controllers}
+        main = tr.get("classical", tr[controllers[0]])
+        folder = out / "plots" / preset
+        plots.plot_base_motion(main, folder / "base_motion.png")
+        plots.plot_pressures(main, folder / "pressures.png", config.hydraulics.supply_pressure)
+        pick = [c for c in ("classical", "no_nullspace") if c in tr] or controllers[:1]
+        plots.plot_joints({c: tr[c] for c in pick}, folder / "joints.png", man.q_min, man.q_max)
+        pick = [c for c in ("classical", "passive") if c in tr]
+        plots.plot_errors({c: tr[c] for c in pick}, folder / "errors.png")
+        plots.plot_controllers(summary, folder / "controllers.png", preset)
+
+
+def _add_operability(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "operability", help="operability map: ratio and joint margin over Hs x T1",
+        description="Run the classical controller and the passive case over a grid of "
+        "full-scale significant wave height x mean period (Froude-scaled like the presets) "
+        "and map the compensation ratio, smallest joint margin and valve saturation: where "
+        "the controller holds the tool point and where saturation or joint limits break it.",
+    )  # fmt: skip
+    p.add_argument(
+        "--hs",
+        type=_floats,
+        default=[1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+        help="full-scale significant wave heights in m (default 1,2,3,4,5,6)",
+    )
+    p.add_argument(
+        "--t1",
+        type=_floats,
+        default=[5.0, 6.0, 7.0, 8.0, 9.0, 10.0],
+        help="full-scale mean periods T1 in s (default 5,6,7,8,9,10)",
+    )
+    p.add_argument(
+        "--envelope",
+        choices=["free", "platform"],
+        default="free",
+        help="free (default): the scaled sea as it is; platform: down-scaled to the "
+        "lab platform's envelope like the presets",
+    )
+    _sweep_options(p, seeds=3, out="results/operability")  # fmt: skip
+    p.set_defaults(func=_cmd_operability)
+
+
+def _cell_overrides(hs: float, t1: float, envelope: str, base: dict) -> dict[str, object]:
+    cell: dict[str, object] = {**base, "waves.presets.moderate.hs": hs,
+                               "waves.presets.moderate.t1": t1}  # fmt: skip
+    if envelope == "free":
+        for key in ("heave_max", "heave_rate_max", "heave_accel_max", "pitch_max",
+                    "pitch_rate_max", "pitch_accel_max"):  # fmt: skip
+            cell[f"platform.{key}"] = 1.0e3
+    return cell
+
+
+def _cmd_operability(args: argparse.Namespace) -> int:
+    from heave_gym import plots
+    from heave_gym.benchmark import Run, aggregate, run_sweep, write_summary
+
+    config, overrides = _checked_overrides(args)
+    seeds = split_seeds("test", args.seeds)
+    duration = args.duration or config.sim.episode_duration
+    cells = {f"hs{hs:g}_t{t1:g}": _cell_overrides(hs, t1, args.envelope, overrides)
+             for hs in args.hs for t1 in args.t1}  # fmt: skip
+    for cell in cells.values():
+        load_config(args.config, overrides=cell)  # fail early, naming the key
+    runs = [
+        Run(c, "moderate", k, s) for c in cells for k in ("classical", "passive") for s in seeds
+    ]
+    update, close = _progress(args, "operability")
+    try:
+        records = run_sweep(str(args.config) if args.config else None, cells, runs, duration,
+                            args.out, workers=args.workers, progress=update)  # fmt: skip
+    finally:
+        close()
+    grid: dict[str, object] = {"hs": args.hs, "t1": args.t1, "seeds": seeds,
+                               "duration": duration, "envelope": args.envelope}  # fmt: skip
+    for metric in ("ratio", "min_margin", "saturation", "rms_e"):
+        grid[metric] = [[aggregate(records, f"hs{hs:g}_t{t1:g}", ["moderate"], ["classical"],
+                                   seeds)["moderate"]["classical"][metric]["mean"]
+                         for t1 in args.t1] for hs in args.hs]  # fmt: skip
+    write_summary(args.out, grid, _operability_markdown(grid))
+    plots.plot_operability(grid, args.out / "operability.png")
+    print(_operability_markdown(grid))
+    print(f"wrote {args.out}/ (summary.json, summary.md, operability.png)")
+    return 0
+
+
+def _operability_markdown(grid: dict) -> str:
+    lines = [f"Classical controller, mean over {len(grid['seeds'])} held-out seeds, "
+             f"{grid['duration']:g} s, envelope {grid['envelope']}: compensation ratio / "
+             "smallest joint margin / valve saturation.", ""]  # fmt: skip
+    lines += ["| Hs (m) \\ T1 (s) | " + " | ".join(f"{t:g}" for t in grid["t1"]) + " |",
+              "|---|" + "---|" * len(grid["t1"])]  # fmt: skip
+    for i, hs in enumerate(grid["hs"]):
+        cells = [f"{grid['ratio'][i][j]:.3f} / {grid['min_margin'][i][j]:.2f} / "
+                 f"{grid['saturation'][i][j]:.2f}" for j in range(len(grid["t1"]))]  # fmt: skip
+        lines.append(f"| {hs:g} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+# --- train and evaluate ---------------------------------------------------------------------
+
+
+def _env_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--residual-mode",
+        choices=["valve", "joint_velocity", "task_velocity"],
+        default=None,
+        help="where the action enters (default: env.residual_mode)",
+    )
+    p.add_argument(
+        "--pure",
+        action="store_true",
+        help="pure RL: classical=False, the action is the whole command",
+    )
+    p.add_argument(
+        "--randomize",
+        choices=["on", "off"],
+        default=None,
+        help="domain randomisation (train default on; evaluate default as trained)",
+    )
+
+
+def _add_train(sub: argparse._SubParsersAction) -> None:
+    from heave_gym.agents import ALGOS
+
+    presets = list(load_config().waves.presets)
+    p = sub.add_parser(
+        "train", help="train a residual RL agent on top of the classical controller",
+        description="Train SAC (default), TD3 or PPO with stable-baselines3 on HeaveComp-v0; "
+        "hyperparameters from agents/hyperparams/<algo>.yml (RL Zoo layout). Progress bar, "
+        "TensorBoard logs (<out>/tb), checkpoints with the replay buffer, validation-seed "
+        "evaluation (<out>/curve.csv); resumable with --resume.",
+    )  # fmt: skip
+    p.add_argument("--algo", choices=ALGOS, default="sac", help="algorithm (default sac)")
+    p.add_argument(
+        "--steps",
+        type=_positive_int,
+        default=None,
+        help="environment steps (default: the YAML's n_timesteps)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
+    p.add_argument(
+        "--sea-states",
+        type=_names(presets, "sea states"),
+        default=["moderate", "rough"],
+        help="trained on, one drawn per episode (default moderate,rough)",
+    )
+    p.add_argument("--hyperparams", type=Path, default=None, help="folder of <algo>.yml files")
+    p.add_argument(
+        "--eval-freq",
+        type=_positive_int,
+        default=10_000,
+        help="steps between validation evaluations (default 10000)",
+    )
+    p.add_argument(
+        "--eval-seeds",
+        type=_positive_int,
+        default=4,
+        help="validation seeds per evaluation (default 4)",
+    )
+    p.add_argument(
+        "--warmup",
+        type=int,
+        default=0,
+        help="critic warm-up: steps with the actor frozen (off-policy only)",
+    )
+    p.add_argument(
+        "--checkpoint-freq",
+        type=int,
+        default=50_000,
+        help="steps between checkpoints (0: none; default 50000)",
+    )
+    p.add_argument("--resume", type=Path, default=None, help="checkpoint zip to continue from")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("results/agents/sac"),
+        help="output folder (default results/agents/sac)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _env_options(p)  # fmt: skip
+    p.set_defaults(func=_cmd_train)
+
+
+def _env_kwargs(args: argparse.Namespace, train: bool) -> dict[str, object]:
+    kw: dict[str, object] = {}
+    if args.residual_mode:
+        kw["residual_mode"] = args.residual_mode
+    if args.pure:
+        kw["classical"] = False
+    if args.randomize is not None or train:
+        kw["randomize"] = args.randomize != "off"
+    return kw
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from heave_gym.agents import ModelError, train
+
+    kw = _env_kwargs(args, train=True) | {"sea_state": args.sea_states}
+    try:
+        path = train(args.algo, args.out, env_kwargs=kw, total_steps=args.steps, seed=args.seed,
+                     hyperparams=args.hyperparams, eval_freq=args.eval_freq,
+                     eval_seeds=args.eval_seeds, warmup=args.warmup,
+                     checkpoint_freq=args.checkpoint_freq, resume=args.resume,
+                     progress=not args.no_progress)  # fmt: skip
+    except (ModelError, ValueError) as exc:
+        print(f"heave-gym train: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote {path} (and model.json, curve.csv, tb/, checkpoints/ beside it)")
+    return 0
+
+
+def _add_evaluate(sub: argparse._SubParsersAction) -> None:
+    presets = list(load_config().waves.presets)
+    p = sub.add_parser(
+        "evaluate", help="compare a trained agent with the classical controller",
+        description="Evaluate a trained residual agent beside the classical controller, a "
+        "pure-RL agent (--pure-model) and the passive case on held-out wave seeds: the "
+        "benchmark's metrics and table, mean and 95%% CI, per sea state.",
+    )  # fmt: skip
+    p.add_argument("--model", type=Path, required=True, help="the residual agent's model.zip")
+    p.add_argument("--pure-model", type=Path, default=None, help="a pure-RL agent's model.zip")
+    p.add_argument(
+        "--sea-states",
+        type=_names(presets, "sea states"),
+        default=["moderate", "rough"],
+        help="default moderate,rough",
+    )
+    p.add_argument(
+        "--seeds",
+        type=_positive_int,
+        default=20,
+        help="held-out seeds (test split 0..N-1; default 20)",
+    )
+    p.add_argument(
+        "--duration",
+        type=_positive_float,
+        default=None,
+        help="episode length in s (default: sim.episode_duration)",
+    )
+    p.add_argument(
+        "--out", type=Path, default=None, help="output folder (default: <model folder>/evaluation)"
+    )
+    p.add_argument("--randomize", choices=["on", "off"], default=None,
+                   help="domain randomisation (default: as trained)")  # fmt: skip
+    p.set_defaults(func=_cmd_evaluate)
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from heave_gym.agents import ModelError, evaluate
+
+    overrides = {} if args.randomize is None else {"randomize": args.randomize == "on"}
+    out = args.out or args.model.parent / "evaluation"
+    try:
+        summary = evaluate(args.model, out, presets=args.sea_states, n_seeds=args.seeds,
+                           duration=args.duration, pure_path=args.pure_model,
+                           env_overrides=overrides)  # fmt: skip
+    except ModelError as exc:
+        print(f"heave-gym evaluate: error: {exc}", file=sys.stderr)
+        return 2
+    print((out / "summary.md").read_text())
+    print(f"wrote {out}/ (summary.json, summary.md, plots) for {len(summary['seeds'])} seeds")
+    return 0
+
+
 # --- entry point -------------------------------------------------------------------------
 
 
@@ -174,8 +629,14 @@ def build_parser() -> argparse.ArgumentParser:
         description="Heave-compensated redundant hydraulic manipulator on a wave-driven base.",
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sub = parser.add_subparsers(
+        dest="command", required=True, metavar="COMMAND", parser_class=_OneLineParser
+    )
     _add_seastates(sub)
+    _add_benchmark(sub)
+    _add_operability(sub)
+    _add_train(sub)
+    _add_evaluate(sub)
     return parser
 
 

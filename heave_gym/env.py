@@ -117,7 +117,7 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
     | residual_mode  | None    | "valve", "joint_velocity", "task_velocity"                |
     | residual_scale | None    | action scale, a float or one per action entry             |
     | classical      | None    | False: the action is the whole command (pure RL)          |
-    | sea_state      | None    | "calm", "moderate" or "rough" (``waves.preset``)          |
+    | sea_state      | None    | "calm", "moderate", "rough", or a list: one per episode   |
     | randomize      | None    | domain randomisation on/off (``env.randomize.enabled``)   |
     | render_mode    | None    | "rgb_array" or "human"                                    |
     | **overrides    |         | parameters by key, ``__`` for dots: ``sim__dt_agent=0.04`` |
@@ -141,7 +141,7 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
         residual_mode: str | None = None,
         residual_scale: float | Sequence[float] | None = None,
         classical: bool | None = None,
-        sea_state: str | None = None,
+        sea_state: str | Sequence[str] | None = None,
         randomize: bool | None = None,
         render_mode: str | None = None,
         **overrides: Any,

@@ -11,16 +11,26 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from heave_gym import core
+from heave_gym.batch import EnvBatch
 from heave_gym.config import Config
 from heave_gym.metrics import error_metrics, joint_margin
 from heave_gym.plant import Plant
 from heave_gym.simulation import Simulation, start_episode
 
-__all__ = ["SPLITS", "Episode", "EpisodeResult", "rollout", "split_seeds"]
+__all__ = [
+    "SPLITS",
+    "Episode",
+    "EpisodeResult",
+    "Recorder",
+    "evaluate_policy",
+    "rollout",
+    "split_seeds",
+]
 
 #: Disjoint wave-seed ranges: held-out evaluation (benchmark, agents' evaluation), validation
 #: (evaluation during training) and training (gain search, RL training).
@@ -58,6 +68,45 @@ class EpisodeResult:
     trace: np.ndarray = field(repr=False)  # (n_steps, len(TRACE_NAMES))
 
 
+class Recorder:
+    """Metrics of N episodes accumulated agent step by agent step from the tick log, exact at
+    the controller rate (1 kHz) after the ramp-in, plus optional agent-rate traces."""
+
+    def __init__(self, config: Config, n: int, n_steps: int, ticks: int, keep_trace: bool) -> None:
+        self.m, self.dt_ctrl = ticks, config.sim.dt_ctrl
+        t_tick = (np.arange(n_steps * ticks) + 1) * self.dt_ctrl
+        self.keep = t_tick > config.waves.ramp_time + 1e-12
+        self.e = np.zeros((n, n_steps * ticks, 2), np.float32)
+        self.sat = np.zeros(n, np.int64)
+        self.margin = np.full(n, np.inf)
+        self.q_min, self.q_max = config.manipulator.q_min, config.manipulator.q_max
+        self.trace = np.zeros((n, n_steps if keep_trace else 0, len(TRACE_NAMES)))
+
+    def record(self, k: int, log: np.ndarray, sim: Simulation) -> None:
+        """Agent step ``k``'s tick log (N, ticks, N_LOG) and the state after it."""
+        m = self.m
+        self.e[:, k * m : (k + 1) * m] = log[:, :, core.LOG_E : core.LOG_E + 2]
+        after = self.keep[k * m : (k + 1) * m]
+        if after.any():
+            u = log[:, after, core.LOG_U : core.LOG_U + 3]
+            self.sat += np.count_nonzero(np.any(np.abs(u) >= 1.0, axis=-1), axis=1)
+            q = log[:, after, core.LOG_Q : core.LOG_Q + 3]
+            self.margin = np.minimum(self.margin, joint_margin(q, self.q_min, self.q_max).min(1))
+        if self.trace.shape[1]:
+            row = self.trace[:, k]
+            row[:, 0] = (k + 1) * m * self.dt_ctrl
+            row[:, 1:9] = log[:, -1, :]
+            row[:, 9:15] = sim.plant.state[:, core.IPA : core.IPB + 3]
+            row[:, 15:17] = [sim.motions[i](row[i, 0])[[0, 3]] for i in range(row.shape[0])]
+
+    def metrics(self, i: int) -> dict[str, float]:
+        """Episode i's metrics (:mod:`heave_gym.metrics`, without the ratio)."""
+        out = error_metrics(self.e[i, self.keep].astype(np.float64))
+        out["min_margin"] = float(self.margin[i])
+        out["saturation"] = float(self.sat[i]) / max(int(self.keep.sum()), 1)
+        return out
+
+
 def _batch(
     config: Config,
     episodes: Sequence[Episode],
@@ -77,41 +126,42 @@ def _batch(
     sim = Simulation(config, n, cp=np.stack([ep.cp for ep in episodes]), **rows)
     for i, ep in enumerate(episodes):
         start_episode(sim, i, ep.seed, ep.preset)
-    m = sim.ticks_per_agent
-    ramp = config.waves.ramp_time
-    n_ticks = n_steps * m
-    t_tick = (np.arange(n_ticks) + 1) * sim.dt_ctrl
-    keep = t_tick > ramp + 1e-12
-    e = np.zeros((n, n_ticks, 2), np.float32)
-    sat = np.zeros(n, np.int64)
-    margin = np.full(n, np.inf)
-    q_min, q_max = config.manipulator.q_min, config.manipulator.q_max
-    trace = np.zeros((n, n_steps if keep_trace else 0, len(TRACE_NAMES)))
+    rec = Recorder(config, n, n_steps, sim.ticks_per_agent, keep_trace)
     for k in range(n_steps):
-        log = sim.run()
-        e[:, k * m : (k + 1) * m] = log[:, :, core.LOG_E : core.LOG_E + 2]
-        after = keep[k * m : (k + 1) * m]
-        if after.any():
-            u = log[:, after, core.LOG_U : core.LOG_U + 3]
-            sat += np.count_nonzero(np.any(np.abs(u) >= 1.0, axis=-1), axis=1)
-            q = log[:, after, core.LOG_Q : core.LOG_Q + 3]
-            margin = np.minimum(margin, joint_margin(q, q_min, q_max).min(axis=1))
-        if keep_trace:
-            x = sim.plant.state
-            row = trace[:, k]
-            row[:, 0] = (k + 1) * m * sim.dt_ctrl
-            row[:, 1:9] = log[:, -1, :]
-            row[:, 9:15] = x[:, core.IPA : core.IPB + 3]
-            row[:, 15:17] = [sim.motions[i](row[i, 0])[[0, 3]] for i in range(n)]
+        rec.record(k, sim.run(), sim)
         if tick is not None:
             tick(n)
-    results = []
-    for i, ep in enumerate(episodes):
-        metrics = error_metrics(e[i, keep].astype(np.float64))
-        metrics["min_margin"] = float(margin[i])
-        metrics["saturation"] = float(sat[i]) / max(int(keep.sum()), 1)
-        results.append(EpisodeResult(ep, metrics, trace[i]))
-    return results
+    return [EpisodeResult(ep, rec.metrics(i), rec.trace[i]) for i, ep in enumerate(episodes)]
+
+
+def evaluate_policy(
+    config: Config,
+    policy: Callable[[np.ndarray], np.ndarray],
+    preset: str,
+    seeds: Sequence[int],
+    *,
+    duration: float | None = None,
+    keep_trace: bool = False,
+    **env_kwargs: Any,
+) -> list[EpisodeResult]:
+    """Episodes of ``policy`` (observations (N, n_obs) → actions (N, n_act)) in the
+    environment on sea state ``preset`` and wave ``seeds``, all in one batch, with the
+    metrics of :func:`rollout` (``env_kwargs``: residual_mode, classical, randomize, ...).
+    A zero policy gives the classical controller's numbers exactly."""
+    duration = config.sim.episode_duration if duration is None else duration
+    n_steps = round(duration / config.sim.dt_agent)
+    batch = EnvBatch(config, len(seeds), **env_kwargs)
+    unused = np.random.default_rng(0)  # the options fix every seed
+    for i, seed in enumerate(seeds):
+        batch.reset_env(i, unused, {"wave_seed": int(seed), "sea_state": preset})
+    rec = Recorder(config, len(seeds), n_steps, batch.sim.ticks_per_agent, keep_trace)
+    obs = batch.obs.copy()
+    for k in range(n_steps):
+        obs, *_ = batch.step(np.asarray(policy(obs), dtype=np.float64).reshape(len(seeds), -1))
+        rec.record(k, batch.last_log, batch.sim)
+    cp = batch.sim.cp[0]
+    return [EpisodeResult(Episode(preset, int(s), cp), rec.metrics(i), rec.trace[i])
+            for i, s in enumerate(seeds)]  # fmt: skip
 
 
 def rollout(

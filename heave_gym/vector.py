@@ -58,7 +58,7 @@ class HeaveCompVectorEnv(gym.vector.VectorEnv):
         residual_mode: str | None = None,
         residual_scale: float | Sequence[float] | None = None,
         classical: bool | None = None,
-        sea_state: str | None = None,
+        sea_state: str | Sequence[str] | None = None,
         randomize: bool | None = None,
         render_mode: str | None = None,
         **overrides: Any,

@@ -1,0 +1,251 @@
+"""Benchmark sweeps of the classical controller: controllers × sea states × held-out seeds.
+
+The main job of the project (``heave-gym benchmark``) and the operability map
+(``heave-gym operability``) run here. A sweep is a list of runs (cell, sea state, controller,
+wave seed); every run is deterministic by its seed (:func:`heave_gym.simulation.episode_rngs`),
+so its numbers do not depend on how runs are batched or spread over worker processes. Each
+finished run is written at once, atomically, to ``<out>/runs/...json`` with a digest of the
+configuration that produced it: an interrupted sweep resumes where it stopped, and a run made
+with other parameters is redone, never mixed in.
+
+The compensation ratio of a run is 1 − RMS‖e‖ / RMS‖e_passive‖ against the passive run (valves
+closed) on the same waves, so the passive case is always part of a sweep.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import multiprocessing
+import os
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from heave_gym import __version__
+from heave_gym.config import Config, load_config
+from heave_gym.controller import ABLATIONS, pack_controller
+from heave_gym.evaluation import Episode, rollout
+from heave_gym.io import write_atomic, write_json, write_text
+from heave_gym.metrics import METRICS, compensation_ratio, mean_ci
+
+__all__ = ["Job", "Run", "aggregate", "run_sweep", "summary_markdown"]
+
+CHUNK = 8  # runs per work unit: a batch of environments in one compiled call
+
+
+@dataclass(frozen=True)
+class Run:
+    """One episode of a sweep; ``cell`` names the parameter overrides it runs under."""
+
+    cell: str
+    preset: str
+    controller: str
+    seed: int
+
+    @property
+    def key(self) -> str:
+        return f"{self.cell}/{self.preset}/{self.controller}/seed_{self.seed:06d}"
+
+
+@dataclass(frozen=True)
+class Job:
+    """Runs sharing one configuration: the base file and these overrides."""
+
+    overrides: dict[str, Any]
+    runs: tuple[Run, ...]
+
+
+def digest(config: Config, duration: float) -> str:
+    """A hash of everything that determines a run's numbers besides its own fields."""
+    blob = json.dumps({"config": config.flat(), "duration": duration, "version": __version__},
+                      sort_keys=True, default=str)  # fmt: skip
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def _episode(config: Config, run: Run) -> Episode:
+    ablation = ABLATIONS[run.controller]
+    cp = pack_controller(config.replace(ablation) if ablation else config)
+    return Episode(run.preset, run.seed, cp, run.key)
+
+
+def _work(
+    config_path: str | None, job: Job, duration: float, traces: frozenset[str], threads: int
+) -> list[tuple[Run, dict[str, float], np.ndarray | None]]:
+    """Worker: run one job's episodes in one batch; traces for the runs named in ``traces``."""
+    if threads:
+        import numba
+
+        numba.set_num_threads(threads)
+    config = load_config(config_path, overrides=job.overrides or None)
+    episodes = [_episode(config, run) for run in job.runs]
+    keep = any(run.key in traces for run in job.runs)
+    results = rollout(config, episodes, duration=duration, keep_trace=keep)
+    return [
+        (run, res.metrics, res.trace if run.key in traces else None)
+        for run, res in zip(job.runs, results, strict=True)
+    ]
+
+
+def _chunks(runs: Sequence[Run], size: int) -> Iterable[tuple[Run, ...]]:
+    for start in range(0, len(runs), size):
+        yield tuple(runs[start : start + size])
+
+
+def run_sweep(
+    config_path: str | None,
+    cells: dict[str, dict[str, Any]],
+    runs: Sequence[Run],
+    duration: float,
+    out: Path,
+    *,
+    workers: int = 1,
+    traces: Iterable[str] = (),
+    progress: Callable[[int, int], None] | None = None,
+) -> dict[str, dict[str, Any]]:
+    """Run (or resume) ``runs``; returns run key → {"run", "metrics", "digest"} for all of
+    them. ``cells`` maps each run's cell to its overrides. ``progress(done, total)`` is called
+    as runs finish (those found on disk count as done at once)."""
+    digests = {name: digest(load_config(config_path, overrides=o or None), duration)
+               for name, o in cells.items()}  # fmt: skip
+    want_traces = frozenset(traces)
+    done: dict[str, dict[str, Any]] = {}
+    pending: list[Run] = []
+    for run in runs:
+        record = _load(out, run, digests[run.cell])
+        trace_ok = run.key not in want_traces or _trace_path(out, run).exists()
+        if record is not None and trace_ok:
+            done[run.key] = record
+        else:
+            pending.append(run)
+    total = len(runs)
+    if progress:
+        progress(len(done), total)
+    jobs = [Job(cells[cell], chunk)
+            for cell in cells
+            for chunk in _chunks([r for r in pending if r.cell == cell], CHUNK)]  # fmt: skip
+
+    def finish(results: list[tuple[Run, dict[str, float], np.ndarray | None]]) -> None:
+        for run, metrics, trace in results:
+            record = {"run": run.__dict__, "metrics": metrics, "digest": digests[run.cell]}
+            if trace is not None:
+                path = _trace_path(out, run)
+                write_atomic(path, lambda tmp, tr=trace: np.save(tmp, tr))
+            write_json(_run_path(out, run), record)
+            done[run.key] = record
+        if progress:
+            progress(len(done), total)
+
+    if workers <= 1 or len(jobs) <= 1:
+        for job in jobs:
+            finish(_work(config_path, job, duration, want_traces, 0))
+    else:
+        threads = max(1, (os.cpu_count() or 1) // workers)
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+            futures = [pool.submit(_work, config_path, job, duration, want_traces, threads)
+                       for job in jobs]  # fmt: skip
+            for future in futures:
+                finish(future.result())
+    return done
+
+
+def _run_path(out: Path, run: Run) -> Path:
+    return out / "runs" / f"{run.key}.json"
+
+
+def _trace_path(out: Path, run: Run) -> Path:
+    return out / "traces" / f"{run.key}.npy"
+
+
+def _load(out: Path, run: Run, want: str) -> dict[str, Any] | None:
+    """A finished run's record if it exists, parses and has the wanted digest."""
+    path = _run_path(out, run)
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    return record if record.get("digest") == want and "metrics" in record else None
+
+
+def load_trace(out: Path, run: Run) -> np.ndarray:
+    """The agent-rate trace of a run (:data:`heave_gym.evaluation.TRACE_NAMES`)."""
+    with open(_trace_path(out, run), "rb") as handle:
+        return np.load(handle)
+
+
+def aggregate(
+    records: dict[str, dict[str, Any]],
+    cell: str,
+    presets: Sequence[str],
+    controllers: Sequence[str],
+    seeds: Sequence[int],
+) -> dict[str, dict[str, dict[str, dict[str, Any]]]]:
+    """preset → controller → metric → {"mean", "ci", "values"} over seeds; the ratio is per
+    seed against the passive run on the same waves."""
+    out: dict[str, dict[str, dict[str, dict[str, Any]]]] = {}
+    for preset in presets:
+        passive = [records[Run(cell, preset, "passive", s).key]["metrics"]["rms_e"] for s in seeds]
+        table: dict[str, dict[str, dict[str, Any]]] = {}
+        for controller in controllers:
+            ms = [records[Run(cell, preset, controller, s).key]["metrics"] for s in seeds]
+            values = {m: [r[m] for r in ms] for m in METRICS if m != "ratio"}
+            if controller != "passive":
+                values["ratio"] = [compensation_ratio(r["rms_e"], p)
+                                   for r, p in zip(ms, passive, strict=True)]  # fmt: skip
+            table[controller] = {}
+            for m, v in values.items():
+                mean, ci = mean_ci(v)
+                table[controller][m] = {"mean": mean, "ci": ci, "values": v}
+        out[preset] = table
+    return out
+
+
+_COLUMNS = (("RMS‖e‖ (mm)", "rms_e", 2), ("RMS e_x (mm)", "rms_ex", 2),
+            ("RMS e_y (mm)", "rms_ey", 2), ("p95 ‖e‖ (mm)", "p95_e", 2),
+            ("max ‖e‖ (mm)", "max_e", 2), ("ratio", "ratio", 3),
+            ("min margin", "min_margin", 3), ("valve sat.", "saturation", 3))  # fmt: skip
+
+
+def _cell(stat: dict[str, Any] | None, digits: int) -> str:
+    if stat is None:
+        return "–"
+    ci = stat["ci"]
+    half = "" if ci is None or not math.isfinite(ci) else f" ± {ci:.{digits}f}"
+    return f"{stat['mean']:.{digits}f}{half}"
+
+
+def summary_markdown(results: dict[str, Any], n_seeds: int, duration: float) -> str:
+    """One Markdown table per sea state: mean ± 95 % CI over the seeds."""
+    lines = [f"Mean ± 95 % confidence half-width over {n_seeds} held-out wave seeds, "
+             f"{duration:g} s episodes, metrics after the ramp-in.", ""]  # fmt: skip
+    for preset, table in results.items():
+        header = "| controller | " + " | ".join(c[0] for c in _COLUMNS) + " |"
+        lines += [f"### {preset}", "", header, "|---|" + "---|" * len(_COLUMNS)]
+        for controller, stats in table.items():
+            cells = [_cell(stats.get(key), digits) for _, key, digits in _COLUMNS]
+            lines.append(f"| {controller} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def write_summary(out: Path, summary: dict[str, Any], markdown: str) -> None:
+    """``summary.json`` and ``summary.md`` in ``out``, atomically."""
+    write_json(out / "summary.json", _finite(summary))
+    write_text(out / "summary.md", markdown)
+
+
+def _finite(node: Any) -> Any:
+    """NaN → None, so the JSON is valid."""
+    if isinstance(node, dict):
+        return {k: _finite(v) for k, v in node.items()}
+    if isinstance(node, list | tuple):
+        return [_finite(v) for v in node]
+    if isinstance(node, float) and not math.isfinite(node):
+        return None
+    return node

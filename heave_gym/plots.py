@@ -1,0 +1,406 @@
+"""The benchmark's figures (DESIGN.md "Evaluation protocol"), like the paper's Figs. 7, 9-11.
+
+Time-series figures take agent-rate traces, float arrays (n_steps, len(TRACE_NAMES)) in SI
+units with the columns of :data:`heave_gym.evaluation.TRACE_NAMES`; the summary figures take
+the benchmark's result dictionaries. Every figure is a PNG written atomically
+(:func:`heave_gym.io.write_atomic`), drawn on a bare :class:`matplotlib.figure.Figure`
+(Agg; no pyplot state).
+
+| function              | figure                                                           |
+|-----------------------|------------------------------------------------------------------|
+| plot_base_motion      | platform heave h (mm) and pitch φ (deg) vs t (Fig. 7)            |
+| plot_pressures        | chamber pressures p_A, p_B (bar) per cylinder vs t (Fig. 9)      |
+| plot_joints           | joints q1, q2 (deg), q3 (mm) with limits, per controller (Fig. 10) |
+| plot_errors           | compensation error e_x, e_y (mm) per controller (Fig. 11)        |
+| plot_controllers      | RMS‖e‖ and compensation ratio per controller, 95 % CI bars       |
+| plot_operability      | ratio and joint-margin heat maps over Hs × T1, breaking cells    |
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from heave_gym.evaluation import TRACE_NAMES
+from heave_gym.io import write_atomic
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+__all__ = [
+    "BREAK_MARGIN",
+    "BREAK_RATIO",
+    "BREAK_SATURATION",
+    "plot_base_motion",
+    "plot_controllers",
+    "plot_errors",
+    "plot_joints",
+    "plot_operability",
+    "plot_pressures",
+]
+
+#: A sea state "breaks" the controller where its compensation ratio is below BREAK_RATIO, its
+#: smallest joint margin at most BREAK_MARGIN, or its valve-saturation fraction above
+#: BREAK_SATURATION.
+BREAK_RATIO = 0.9
+BREAK_MARGIN = 0.0
+BREAK_SATURATION = 0.05
+
+_COL = {name: i for i, name in enumerate(TRACE_NAMES)}
+_BAR = 1e-5  # bar per Pa
+_COLOURS = {
+    "classical": "tab:blue",
+    "no_nullspace": "tab:orange",
+    "unweighted": "tab:green",
+    "pi_only": "tab:purple",
+    "ff_only": "tab:brown",
+    "passive": "0.45",
+}
+_SPARE = ("tab:red", "tab:pink", "tab:olive", "tab:cyan")
+_NAN_GREY = "0.85"
+
+_NO_RATIO = {"passive": "reference\n(0 by definition)"}  # a controller's missing-ratio label
+_Stat = tuple[float, float, list[float]]  # mean, 95 % CI half-width, per-seed values
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    return write_atomic(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110))
+
+
+def _figure(width: float, height: float) -> Figure:
+    from matplotlib.figure import Figure  # lazy: plotting is optional at import time
+
+    return Figure(figsize=(width, height), layout="constrained")
+
+
+def _check_trace(trace: np.ndarray, what: str = "trace") -> np.ndarray:
+    """``trace`` as a float array (n_steps >= 1, len(TRACE_NAMES)), else a ValueError."""
+    array = np.asarray(trace, dtype=np.float64)
+    if array.ndim != 2 or array.shape[1] != len(TRACE_NAMES) or array.shape[0] == 0:
+        raise ValueError(
+            f"{what}: expected shape (n_steps, {len(TRACE_NAMES)}) with the columns of "
+            f"TRACE_NAMES, got shape {array.shape}"
+        )
+    return array
+
+
+def _check_traces(traces: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    if not traces:
+        raise ValueError("traces: expected at least one controller's trace, got none")
+    return {name: _check_trace(trace, f"traces[{name!r}]") for name, trace in traces.items()}
+
+
+def _column(trace: np.ndarray, name: str) -> np.ndarray:
+    return trace[:, _COL[name]]
+
+
+def _colours(names: Sequence[str]) -> dict[str, str]:
+    """A fixed colour per known controller (the same in every figure), spare ones after."""
+    spare = iter(_SPARE * (len(names) // len(_SPARE) + 1))
+    return {name: _COLOURS.get(name) or next(spare) for name in names}
+
+
+def _time_axes(axes: Sequence[Axes], t: np.ndarray) -> None:
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.set_xlim(t.min(), t.max())
+    axes[-1].set_xlabel("t (s)")
+
+
+# --- time series ---------------------------------------------------------------------------
+
+
+def plot_base_motion(trace: np.ndarray, path: Path) -> Path:
+    """Platform heave h (mm) and pitch φ (deg) vs t, like the paper's Fig. 7, into ``path``."""
+    trace = _check_trace(trace)
+    t = _column(trace, "t")
+    fig = _figure(10.0, 5.0)
+    ax_h, ax_p = fig.subplots(2, 1, sharex=True)
+    ax_h.plot(t, 1e3 * _column(trace, "h"), lw=0.9, color="tab:blue")
+    ax_h.set_ylabel("heave $h_b$ (mm)")
+    ax_p.plot(t, np.degrees(_column(trace, "phi")), lw=0.9, color="tab:blue")
+    ax_p.set_ylabel(r"pitch $\varphi_b$ (deg)")
+    _time_axes((ax_h, ax_p), t)
+    fig.suptitle("Platform base motion")
+    return _save(fig, path)
+
+
+def plot_pressures(trace: np.ndarray, path: Path, supply_pressure: float) -> Path:
+    """Chamber pressures p_A, p_B (bar) of the three cylinders vs t, one panel per cylinder,
+    the supply pressure ``supply_pressure`` (Pa) dashed; like the paper's Fig. 9."""
+    trace = _check_trace(trace)
+    t = _column(trace, "t")
+    fig = _figure(10.0, 7.0)
+    axes = fig.subplots(3, 1, sharex=True, sharey=True)
+    for i, ax in enumerate(axes, start=1):
+        ax.plot(t, _BAR * _column(trace, f"pA{i}"), lw=0.9, color="tab:blue", label="$p_A$")
+        ax.plot(t, _BAR * _column(trace, f"pB{i}"), lw=0.9, color="tab:red", label="$p_B$")
+        ax.axhline(_BAR * supply_pressure, ls="--", lw=0.9, color="0.3", label="supply $p_S$")
+        ax.set_ylabel(f"cylinder {i}\npressure (bar)")
+    pressures = trace[:, [_COL[f"p{c}{i}"] for c in "AB" for i in (1, 2, 3)]]
+    peak = np.nanmax(pressures, initial=0.0)  # a pressure above supply stays in view
+    axes[0].set_ylim(bottom=0.0, top=1.1 * _BAR * max(supply_pressure, peak))
+    axes[0].legend(loc="lower right", ncols=3, fontsize=9)
+    _time_axes(axes, t)
+    fig.suptitle("Cylinder chamber pressures")
+    return _save(fig, path)
+
+
+def plot_joints(
+    traces: Mapping[str, np.ndarray],
+    path: Path,
+    q_min: Sequence[float],
+    q_max: Sequence[float],
+) -> Path:
+    """Joint positions q1, q2 (deg) and q3 (mm) vs t, one panel per joint and one line per
+    controller in ``traces`` (name → trace), with the joint limits ``q_min``, ``q_max``
+    (rad, rad, m) dashed; like the paper's Fig. 10."""
+    traces = _check_traces(traces)
+    lo, hi = np.asarray(q_min, dtype=np.float64), np.asarray(q_max, dtype=np.float64)
+    if lo.shape != (3,) or hi.shape != (3,):
+        raise ValueError(f"q_min, q_max: expected 3 limits each, got shapes {lo.shape}, {hi.shape}")
+    scales = (math.degrees(1.0), math.degrees(1.0), 1e3)
+    labels = ("$q_1$ (deg)", "$q_2$ (deg)", "$q_3$ (mm)")
+    colours = _colours(list(traces))
+    fig = _figure(10.0, 7.0)
+    axes = fig.subplots(3, 1, sharex=True)
+    for j, ax in enumerate(axes):
+        for name, trace in traces.items():
+            ax.plot(
+                _column(trace, "t"), scales[j] * _column(trace, f"q{j + 1}"),
+                lw=0.9, color=colours[name], label=name,
+            )  # fmt: skip
+        for k, limit in enumerate((lo[j], hi[j])):
+            ax.axhline(
+                scales[j] * limit, ls="--", lw=0.9, color="0.3",
+                label="joint limits" if k == 0 else None,
+            )  # fmt: skip
+        pad = 0.06 * scales[j] * (hi[j] - lo[j])
+        ax.set_ylim(scales[j] * lo[j] - pad, scales[j] * hi[j] + pad)
+        ax.set_ylabel(labels[j])
+    fig.legend(
+        *axes[0].get_legend_handles_labels(), loc="outside lower center", ncols=len(traces) + 1
+    )
+    _time_axes(axes, np.concatenate([_column(trace, "t") for trace in traces.values()]))
+    fig.suptitle("Joint positions and limits")
+    return _save(fig, path)
+
+
+def plot_errors(traces: Mapping[str, np.ndarray], path: Path) -> Path:
+    """Compensation errors e_x and e_y (mm) vs t, two panels, one line per controller in
+    ``traces`` (name → trace); like the paper's Fig. 11. With "passive" and others given, a
+    right-hand column repeats the panels without it, zoomed on the compensated errors."""
+    traces = _check_traces(traces)
+    colours = _colours(list(traces))
+    active = {name: trace for name, trace in traces.items() if name != "passive"}
+    zoom = len(active) not in (0, len(traces))
+    fig = _figure(15.0 if zoom else 10.0, 5.5)
+    grid = fig.subplots(2, 2 if zoom else 1, sharex=True, sharey="col", squeeze=False)
+    columns = [(grid[:, 0], traces)] + ([(grid[:, 1], active)] if zoom else [])
+    for axes, shown in columns:
+        for ax, column in zip(axes, ("e_x", "e_y"), strict=True):
+            for name, trace in shown.items():
+                ax.plot(
+                    _column(trace, "t"), 1e3 * _column(trace, column),
+                    lw=0.9, color=colours[name], label=name, zorder=1 if name == "passive" else 2,
+                )  # fmt: skip
+            ax.axhline(0.0, lw=0.6, color="0.3")
+            ax.set_ylabel(f"$e_{column[-1]}$ (mm)")
+        _time_axes(axes, np.concatenate([_column(trace, "t") for trace in shown.values()]))
+    if zoom:
+        grid[0, 0].set_title("all controllers", fontsize=10)
+        grid[0, 1].set_title("zoom: without passive", fontsize=10)
+    fig.legend(
+        *grid[0, 0].get_legend_handles_labels(), loc="outside lower center", ncols=len(traces)
+    )
+    fig.suptitle("Tool-point compensation error")
+    return _save(fig, path)
+
+
+# --- summaries -----------------------------------------------------------------------------
+
+
+def _stat(entry: Mapping[str, Any] | None) -> _Stat:
+    """(mean, CI half-width, per-seed values) of a summary entry, NaN where absent."""
+    if entry is None:
+        return math.nan, math.nan, []
+    values = [float(v) for v in entry.get("values", [])]
+    return float(entry.get("mean", math.nan)), float(entry.get("ci", math.nan)), values
+
+
+def _bars(
+    ax: Axes, names: Sequence[str], stats: Sequence[_Stat], fmt: str, missing: Sequence[str]
+) -> None:
+    """Bars of the means with CI whiskers (none where the CI is NaN), seeds as dots, and the
+    value written over each bar (``missing[i]`` where bar i's mean is NaN)."""
+    colours = _colours(names)
+    x = np.arange(len(names))
+    means = np.array([s[0] for s in stats])
+    cis = np.array([s[1] for s in stats])
+    ok = np.isfinite(means)
+    ax.bar(x[ok], means[ok], color=[colours[n] for n, o in zip(names, ok, strict=True) if o])
+    whisk = ok & np.isfinite(cis)
+    ax.errorbar(x[whisk], means[whisk], yerr=cis[whisk], fmt="none", ecolor="k", capsize=5)
+    for i, (_, _, values) in enumerate(stats):
+        if values:
+            jitter = np.linspace(-0.18, 0.18, len(values)) if len(values) > 1 else np.zeros(1)
+            ax.plot(i + jitter, values, "o", ms=3, mfc="white", mec="k", mew=0.7, zorder=3)
+    for i, (mean, ci, values) in enumerate(stats):
+        if not math.isfinite(mean):
+            ax.text(
+                i, 0.02, missing[i], transform=ax.get_xaxis_transform(), ha="center",
+                va="bottom", fontsize=9,
+            )  # fmt: skip
+            continue
+        text = fmt.format(mean) + ("\n± " + fmt.format(ci) if math.isfinite(ci) else "")
+        top = max([mean + (ci if math.isfinite(ci) else 0.0), *values])
+        ax.annotate(
+            text, (i, max(top, 0.0)), xytext=(0, 3), textcoords="offset points",
+            ha="center", va="bottom", fontsize=9,
+        )  # fmt: skip
+    ax.set_xticks(x, names)
+    ax.set_xlim(-0.6, len(names) - 0.4)
+    ax.grid(axis="y", alpha=0.3)
+
+
+def plot_controllers(summary: Mapping[str, Any], path: Path, preset: str) -> Path:
+    """The controllers of ``summary["results"][preset]`` side by side: RMS‖e‖ (mm) and the
+    compensation ratio, means with 95 % CI whiskers and the per-seed values as dots."""
+    results = summary["results"]
+    if preset not in results:
+        raise ValueError(f"preset: {preset!r} is not in the summary ({', '.join(results)})")
+    controllers = results[preset]
+    if not controllers:
+        raise ValueError(f"summary: no controllers for preset {preset!r}")
+    names = list(controllers)
+    rms = [_stat(controllers[name].get("rms_e")) for name in names]
+    ratio = [_stat(controllers[name].get("ratio")) for name in names]
+    seeds = max(len(s[2]) for s in rms + ratio)
+    fig = _figure(max(9.0, 1.9 * len(names) + 1.5), 4.2)
+    ax_e, ax_r = fig.subplots(1, 2)
+    _bars(ax_e, names, rms, "{:.2f}", ["failed"] * len(names))
+    ax_e.set_ylabel("RMS ‖e‖ (mm)")
+    if _spread(rms) > 10.0:  # passive dwarfs the compensated errors: log scale, plain labels
+        from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+        ax_e.set_yscale("log")
+        ax_e.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+        ax_e.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax_e.yaxis.set_minor_formatter(NullFormatter())
+        low, high = ax_e.get_ylim()
+        ax_e.set_ylim(low, high * 1.6)
+    else:
+        ax_e.set_ylim(0.0, 1.2 * ax_e.get_ylim()[1])
+    ax_e.set_title("tool-point error (lower is better)", fontsize=10)
+    _bars(ax_r, names, ratio, "{:.3f}", [_NO_RATIO.get(name, "n/a") for name in names])
+    ax_r.set_ylim(min(0.0, ax_r.get_ylim()[0]), 1.2)
+    ax_r.set_ylabel("1 − RMS‖e‖ / RMS‖e$_{passive}$‖")
+    ax_r.set_title("compensation ratio (1 = perfect, 0 = passive)", fontsize=10)
+    for ax in (ax_e, ax_r):
+        ax.tick_params(axis="x", labelrotation=20 if len(names) > 4 else 0)
+    spread = f"mean ± 95 % CI over {seeds} seeds" if seeds > 1 else "one seed, no CI"
+    fig.suptitle(f"Controllers on sea state '{preset}': {spread}")
+    return _save(fig, path)
+
+
+def _spread(stats: Sequence[_Stat]) -> float:
+    """Ratio of the largest to the smallest positive finite mean (1 if fewer than two)."""
+    means = [s[0] for s in stats if math.isfinite(s[0]) and s[0] > 0.0]
+    return max(means) / min(means) if len(means) > 1 else 1.0
+
+
+def _grid_array(grid: Mapping[str, Any], key: str, shape: tuple[int, int]) -> np.ndarray:
+    array = np.asarray(grid[key], dtype=np.float64)
+    if array.shape != shape:
+        raise ValueError(
+            f"grid[{key!r}]: expected shape {shape} (len(hs), len(t1)), got {array.shape}"
+        )
+    return array
+
+
+def _heat_map(
+    ax: Axes,
+    values: np.ndarray,
+    notes: np.ndarray,
+    breaks: np.ndarray,
+    limits: tuple[float, float, float],
+    fmts: tuple[str, str],
+) -> Any:
+    """One heat map: cells coloured by ``values`` (NaN grey) red below and green above the
+    break threshold, ``limits`` = (low, threshold, high), annotated with the value and a second
+    line from ``notes``, breaking cells hatched; returns the image (for a colour bar)."""
+    import matplotlib as mpl
+    from matplotlib.colors import TwoSlopeNorm
+    from matplotlib.patches import Rectangle
+
+    colour_map = mpl.colormaps["RdYlGn"].with_extremes(bad=_NAN_GREY)
+    norm = TwoSlopeNorm(limits[1], vmin=limits[0], vmax=limits[2])
+    image = ax.imshow(
+        np.ma.masked_invalid(values), cmap=colour_map, norm=norm, origin="lower", aspect="auto"
+    )
+    for (r, c), value in np.ndenumerate(values):
+        if math.isfinite(value):
+            rgb = colour_map(norm(value))[:3]
+            dark = 0.299 * rgb[0] + 0.587 * rgb[1] + 0.114 * rgb[2] < 0.5
+            text = fmts[0].format(value)
+            if math.isfinite(notes[r, c]):
+                text += "\n" + fmts[1].format(notes[r, c])
+        else:
+            dark, text = False, "no data"
+        ax.text(c, r, text, ha="center", va="center", fontsize=8, color="w" if dark else "k")
+        if breaks[r, c]:
+            ax.add_patch(
+                Rectangle(
+                    (c - 0.5, r - 0.5), 1.0, 1.0, fill=False, hatch="//", edgecolor="k",
+                    lw=1.2, alpha=0.35,
+                )
+            )  # fmt: skip
+    return image
+
+
+def _low(values: np.ndarray, floor: float) -> float:
+    """The colour scale's lower end: ``floor`` or the smallest finite value below it."""
+    finite = values[np.isfinite(values)]
+    return min(floor, float(finite.min())) if finite.size else floor
+
+
+def plot_operability(grid: Mapping[str, Any], path: Path) -> Path:
+    """Heat maps over full-scale Hs (rows) × T1 (columns): compensation ratio (annotated with
+    RMS‖e‖) and smallest joint margin (annotated with the valve saturation); grey cells have no
+    data, hatched ones break the controller (see BREAK_RATIO, BREAK_MARGIN, BREAK_SATURATION)."""
+    hs = np.asarray(grid["hs"], dtype=np.float64)
+    t1 = np.asarray(grid["t1"], dtype=np.float64)
+    if hs.ndim != 1 or t1.ndim != 1 or hs.size == 0 or t1.size == 0:
+        raise ValueError(f"grid: expected non-empty 1-D hs and t1, got {hs.shape}, {t1.shape}")
+    shape = (hs.size, t1.size)
+    ratio, margin, sat, rms = (
+        _grid_array(grid, key, shape) for key in ("ratio", "min_margin", "saturation", "rms_e")
+    )
+    with np.errstate(invalid="ignore"):
+        breaks = (ratio < BREAK_RATIO) | (margin <= BREAK_MARGIN) | (sat > BREAK_SATURATION)
+    fig = _figure(max(10.0, 2.0 * 1.1 * t1.size + 3.0), max(4.0, 0.75 * hs.size + 2.0))
+    ax_r, ax_m = fig.subplots(1, 2)
+    low = _low(ratio, BREAK_RATIO - 0.1)
+    image = _heat_map(ax_r, ratio, rms, breaks, (low, BREAK_RATIO, 1.0), ("{:.3f}", "{:.1f} mm"))
+    fig.colorbar(image, ax=ax_r, label="compensation ratio (cell: ratio, RMS ‖e‖)")
+    low = _low(margin, BREAK_MARGIN - 0.1)
+    limits = (low, BREAK_MARGIN, 0.5)
+    image = _heat_map(ax_m, margin, 100.0 * sat, breaks, limits, ("{:.2f}", "sat {:.1f} %"))
+    fig.colorbar(image, ax=ax_m, label="smallest joint margin (cell: margin, saturation)")
+    for ax, title in ((ax_r, "compensation ratio"), (ax_m, "smallest joint-limit margin")):
+        ax.set_xticks(range(t1.size), [f"{v:g}" for v in t1])
+        ax.set_yticks(range(hs.size), [f"{v:g}" for v in hs])
+        ax.set_xlabel("full-scale mean period $T_1$ (s)")
+        ax.set_ylabel("full-scale significant wave height $H_s$ (m)")
+        ax.set_title(title, fontsize=10)
+    fig.suptitle(
+        f"Operability: hatched cells break the controller (ratio < {BREAK_RATIO:g}, "
+        f"margin ≤ {BREAK_MARGIN:g} or saturation > {100 * BREAK_SATURATION:g} %); "
+        "grey: no data"
+    )
+    return _save(fig, path)

@@ -1,0 +1,111 @@
+"""agents/: a quick end-to-end pipeline (train, save, resume, load, evaluate) and bad input.
+
+It checks the pipeline, not the performance (a few hundred steps).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from heave_gym import agents
+from heave_gym.cli import main
+
+pytest.importorskip("stable_baselines3")
+
+FAST = ["--steps", "300", "--eval-freq", "200", "--eval-seeds", "1", "--no-progress",
+        "--checkpoint-freq", "200"]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("sac")
+    assert main(["train", *FAST, "--warmup", "100", "--out", str(out)]) == 0
+    return out
+
+
+def test_train_writes_model_metadata_curve_and_checkpoints(trained: Path) -> None:
+    meta = json.loads((trained / "model.json").read_text())
+    assert meta["algo"] == "sac" and meta["timesteps"] >= 300
+    assert meta["env_kwargs"]["randomize"] is True
+    assert meta["observation_shape"] == [29] and meta["action_shape"] == [3]
+    rows = np.loadtxt(trained / "curve.csv", delimiter=",", skiprows=1, ndmin=2)
+    assert rows.shape[0] >= 2 and np.all(rows[:, 1] > 0)
+    assert list((trained / "checkpoints").glob("model_replay_buffer_*_steps.pkl"))
+    assert list((trained / "tb").iterdir())
+
+
+def test_residual_starts_as_the_classical_controller(tmp_path: Path) -> None:
+    """Zeroed last layer: the untrained agent's deterministic action is exactly 0."""
+    from stable_baselines3 import SAC
+
+    from heave_gym.sb3 import HeaveCompVecEnv
+
+    for algo in ("sac", "td3", "ppo"):
+        cls = agents._algorithm(algo)
+        model = cls("MlpPolicy", HeaveCompVecEnv(1), seed=0)
+        agents.zero_last_layer(model)
+        obs = np.random.default_rng(0).uniform(-1, 1, (8, 29)).astype(np.float32)
+        np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], 0.0)
+        assert cls is not SAC or model.actor.mu.weight.abs().sum() == 0
+
+
+def test_resume_keeps_the_replay_buffer(trained: Path, tmp_path: Path) -> None:
+    ckpt = sorted((trained / "checkpoints").glob("model_*_steps.zip"))[-1]
+    out = tmp_path / "resumed"
+    shutil.copytree(trained, out)
+    ckpt = out / "checkpoints" / ckpt.name
+    assert main(["train", "--steps", "500", "--eval-freq", "1000", "--eval-seeds", "1",
+                 "--no-progress", "--checkpoint-freq", "0", "--resume", str(ckpt),
+                 "--out", str(out)]) == 0  # fmt: skip
+    model = agents.load_model(out / "model.zip")
+    model.load_replay_buffer(str(out / "replay_buffer.pkl"))
+    assert model.num_timesteps >= 500
+    rows = model.replay_buffer.size()  # one row per vector step of n_envs transitions
+    assert rows * model.n_envs >= 480  # the checkpoint's transitions plus the new ones
+
+
+def test_evaluate_side_by_side(trained: Path, tmp_path: Path, capsys) -> None:
+    out = tmp_path / "eval"
+    code = main(["evaluate", "--model", str(trained / "model.zip"), "--seeds", "2",
+                 "--duration", "6", "--sea-states", "moderate", "--out", str(out)])  # fmt: skip
+    assert code == 0
+    summary = json.loads((out / "summary.json").read_text())
+    table = summary["results"]["moderate"]
+    assert set(table) == {"classical", "residual", "passive"}
+    assert len(table["residual"]["rms_e"]["values"]) == 2
+    assert (out / "errors_moderate.png").exists() and (out / "learning_curve.png").exists()
+    assert "| residual |" in capsys.readouterr().out
+
+
+def test_bad_models_give_one_line_errors(trained: Path, tmp_path: Path, capsys) -> None:
+    missing = tmp_path / "nope.zip"
+    corrupt = tmp_path / "bad" / "model.zip"
+    corrupt.parent.mkdir()
+    corrupt.write_bytes(b"not a zip")
+    shutil.copy(trained / "model.json", corrupt.parent / "model.json")
+    other = tmp_path / "other" / "model.zip"
+    other.parent.mkdir()
+    shutil.copy(trained / "model.zip", other)
+    meta = json.loads((trained / "model.json").read_text())
+    meta["env_kwargs"]["residual_mode"] = "task_velocity"
+    (other.parent / "model.json").write_text(json.dumps(meta))
+    cases = [(missing, "no such model file"), (corrupt, "not a stable-baselines3 model"),
+             (other, "observation shape (29,) does not fit the env's (28,)")]  # fmt: skip
+    for path, message in cases:
+        assert main(["evaluate", "--model", str(path), "--seeds", "1", "--duration", "6"]) == 2
+        err = capsys.readouterr().err.strip()
+        assert str(path) in err and message in err and len(err.splitlines()) == 1, err
+
+
+def test_residual_mode_mismatch_with_equal_spaces(trained: Path) -> None:
+    model = agents.load_model(trained / "model.zip")
+    from heave_gym.env import make_config
+
+    with pytest.raises(agents.ModelError, match="residual_mode='valve'"):
+        agents.check_fit(trained / "model.zip", model, make_config(None, {}),
+                         {"residual_mode": "joint_velocity"})  # fmt: skip
