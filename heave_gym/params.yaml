@@ -144,9 +144,9 @@ sensors:
 # --- classical controller: tool-point control (paper section 2.3, Figs. 5-6) (issue 4) ---
 # Gains from scripts/tune_controller.py on training seeds (results in baselines/results/tuning/).
 controller:
-  kp: {value: 4.2, unit: 1/s, source: "assumed: task-space position gain K_p (Fig. 6); tuned", min: 0.0}
+  kp: {value: 3.0, unit: 1/s, source: "assumed: task-space position gain K_p (Fig. 6); tuned", min: 0.0}
   kd: {value: 0.0, unit: "1", source: "assumed: task-space velocity gain K_d (Fig. 6); tuned", min: 0.0}
-  k0: {value: 0.35, unit: 1/s, source: "assumed: null-space gain k_0 of q0_dot = -k_0 dh/dq, (13)-(15); tuned", min: 0.0}
+  k0: {value: 1.4, unit: 1/s, source: "assumed: null-space gain k_0 of q0_dot = -k_0 dh/dq, (13)-(15); tuned", min: 0.0}
   valve_kp: {value: [0.3154, 0.6308, 0.2464], unit: s/m, source: "assumed: PI proportional gain on cylinder velocity error (Fig. 5), 0.1x the feed-forward slope (22) at half supply; tuned"}
   valve_ki: {value: [0.3154, 0.6308, 0.2464], unit: 1/m, source: "assumed: PI integral gain on cylinder velocity error (Fig. 5), valve_kp / (1 s); tuned"}
   pressure_cutoff: {value: 2.0, unit: Hz, source: "assumed: low-pass of the measured p_A in the feed-forward (22); far below the 8-12 Hz hydraulic modes, above the 0.3-1 Hz waves", gt: 0.0}
@@ -175,10 +175,12 @@ env:
     margin_threshold: {value: 0.1, unit: "1", source: "assumed: m_0, the joint margin (fraction of the range) under which the proximity term starts", gt: 0.0, max: 0.5}
     failure_penalty: {value: 100.0, unit: "1", source: "assumed: reward -failure_penalty on the step that fails numerically (terminated)", min: 0.0}
   render_trace: {value: 10.0, unit: s, source: "assumed: length of the error trace drawn by render()", gt: 0.0}
+  # The ranges are the mismatch left after calibrating the model on the rig (the paper's
+  # model is "experimentally calibrated"); the gain search keeps its margin on their corners.
   randomize:
     enabled: {value: false, unit: "1", source: "assumed: domain randomisation off by default; ranges below, drawn per episode from the episode's seed"}
-    payload: {value: [5.0, 30.0], unit: kg, source: "assumed: payload mass range (nominal 15 kg)"}
-    friction_scale: {value: [0.5, 2.0], unit: "1", source: "assumed: factor on Coulomb, Stribeck and viscous friction: worn to new seals"}
-    bulk_modulus_scale: {value: [0.7, 1.2], unit: "1", source: "assumed: factor on the effective bulk modulus: air content and hose ageing; 1.2 keeps the explicit step stable"}
-    valve_gain_scale: {value: [0.85, 1.15], unit: "1", source: "assumed: factor on the valves' flow gains, within catalogue tolerance (+-10 %) and wear"}
+    payload: {value: [10.0, 20.0], unit: kg, source: "assumed: payload mass range, nominal 15 kg +- a third (an unknown tool or load)"}
+    friction_scale: {value: [0.7, 1.5], unit: "1", source: "assumed: factor on Coulomb, Stribeck and viscous friction: seal wear and oil temperature"}
+    bulk_modulus_scale: {value: [0.85, 1.15], unit: "1", source: "assumed: factor on the effective bulk modulus: air content and hose ageing, after calibration"}
+    valve_gain_scale: {value: [0.9, 1.1], unit: "1", source: "assumed: factor on the valves' flow gains, the catalogue tolerance (+-10 %)"}
     sensor_noise_scale: {value: [0.5, 2.0], unit: "1", source: "assumed: factor on every sensor noise standard deviation (potentiometer, pressures, MRU)"}

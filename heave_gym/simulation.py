@@ -69,8 +69,11 @@ class Simulation:
         nominal = Plant(config, 1)
         self.mech_c = np.repeat(nominal.mech, n, axis=0)
         self.hyd_c = np.repeat(nominal.hyd, n, axis=0)
+        self.base_mech = self.plant.mech.copy()  # the plant rows episodes start from
+        self.base_hyd = self.plant.hyd.copy()
         self.sp_nominal = pack_sensors(config)
         self.sp = self._rows(sp, self.sp_nominal, "sp")
+        self.base_sp = self.sp.copy()
         self.cp = self._rows(cp, pack_controller(config), "cp")
         slots = int(self.sp[:, S_LATENCY].max()) + 1
         self.ss = np.zeros((n, SS_RING + 4 * slots))
@@ -174,14 +177,16 @@ def start_episode(
     """Start environment ``env`` of ``sim`` on episode ``seed``: its waves (sea state
     ``preset``, default ``waves.preset``), its sensor noise and, with ``randomize``, its plant
     and sensor parameters drawn from ``env.randomize`` (else the nominal ones). Returns the
-    draw, if any. The env, the vectorized env and the evaluation all start episodes here.
+    draw, if any. The plant rows start from the ones the simulation was built with
+    (``plant_mech``, ``plant_hyd``, ``sp``; the configuration's by default). The env, the vectorized
+    env and the evaluation all start episodes here.
     """
     waves, sensors, rand = episode_rngs(seed)
     d = draw(sim.config, rand) if randomize else None
     if d is not None:
-        mech, hyd, sp = apply_draw(d, sim.mech_c[env], sim.hyd_c[env], sim.sp_nominal)
+        mech, hyd, sp = apply_draw(d, sim.base_mech[env], sim.base_hyd[env], sim.base_sp[env])
     else:
-        mech, hyd, sp = sim.mech_c[env], sim.hyd_c[env], sim.sp_nominal
+        mech, hyd, sp = sim.base_mech[env], sim.base_hyd[env], sim.base_sp[env]
     sim.plant.mech[env], sim.plant.hyd[env], sim.sp[env] = mech, hyd, sp
     sim.reset(env, make_base_motion(sim.config, waves, preset), sensors)
     return d

@@ -2,9 +2,11 @@
 
 Coordinate search over a fixed grid, in three stages. A candidate's score is its mean RMS‖e‖
 (mm) over the training seeds of the moderate and rough sea states (30 s episodes), taken on
-the nominal plant and on a heavier, softer one (payload × 2, bulk modulus × 0.7, the
-controller keeping its nominal model), whichever is worse: gains on the edge of a hydraulic
-resonance score badly, so the winner keeps a stability margin. Stages:
+the nominal plant and on two corners of the domain-randomisation box ``env.randomize``
+(heaviest payload, softest oil, fastest valves, least friction; and the opposite corner), the
+controller keeping its nominal model, whichever is worst: gains on the edge of a hydraulic
+resonance score badly, so the winner keeps its stability margin over the plants an agent is
+later compared on. Stages:
 
 1. task-space gains K_p, K_d and the null-space gain k_0, valve PI at the starting guess;
 2. the valve PI, parametrised per joint as k_p,i = g · s_i (s_i the feed-forward slope
@@ -43,7 +45,34 @@ OUT = Path(__file__).resolve().parents[1] / "baselines" / "results" / "tuning"
 PRESETS = ("moderate", "rough")
 STAGE1 = {"kp": [2.0, 3.0, 5.0, 8.0], "kd": [0.0, 0.3], "k0": [0.25, 0.5, 1.0]}
 STAGE2 = {"g": [0.0, 0.03, 0.1, 0.2, 0.4], "T": [0.05, 0.2, 1.0]}
-PERTURBED = {"manipulator.m_payload": 30.0, "hydraulics.bulk_modulus": 5.6e8}
+
+
+def corner(
+    config: heave_gym.Config, payload: float, beta: float, valve: float, friction: float
+) -> dict:
+    """Overrides of a plant at a corner of the ``env.randomize`` box (factors on nominal)."""
+    h = config.hydraulics
+    scale = lambda values, f: [float(v) * f for v in values]  # noqa: E731
+    return {
+        "manipulator.m_payload": payload,
+        "hydraulics.bulk_modulus": h.bulk_modulus * beta,
+        "hydraulics.valve.nominal_flow": scale(h.valve.nominal_flow, valve),
+        "hydraulics.friction.coulomb": scale(h.friction.coulomb, friction),
+        "hydraulics.friction.static": scale(h.friction.static, friction),
+        "hydraulics.friction.viscous": scale(h.friction.viscous, friction),
+    }
+
+
+def perturbed_plants(config: heave_gym.Config) -> dict[str, dict]:
+    """Two corners of the randomisation box: heavy, soft, fast valves, worn seals (the least
+    damped, highest loop gain) and light, stiff, slow valves, new seals."""
+    r = config.env.randomize
+    return {
+        "heavy_soft_fast": corner(config, r.payload[1], r.bulk_modulus_scale[0],
+                                  r.valve_gain_scale[1], r.friction_scale[0]),
+        "light_stiff_slow": corner(config, r.payload[0], r.bulk_modulus_scale[1],
+                                   r.valve_gain_scale[0], r.friction_scale[1]),
+    }  # fmt: skip
 
 
 def ff_slopes(config: heave_gym.Config) -> np.ndarray:
@@ -77,16 +106,14 @@ def score(
     episodes = [
         Episode(p, s, cps[i], str(i)) for i, c in enumerate(cands) for p in PRESETS for s in seeds
     ]
-    with tqdm(total=2 * len(episodes), unit="episode", leave=False) as bar:
+    plants = [
+        None,
+        *(heave_gym.load_config(overrides=o) for o in perturbed_plants(config).values()),
+    ]
+    with tqdm(total=len(plants) * len(episodes), unit="episode", leave=False) as bar:
+        tick = _ticker(bar, config, duration)
         per_plant = [
-            rollout(
-                config,
-                episodes,
-                duration=duration,
-                plant=plant,
-                tick=_ticker(bar, config, duration),
-            )
-            for plant in (None, heave_gym.load_config(overrides=PERTURBED))
+            rollout(config, episodes, duration=duration, plant=p, tick=tick) for p in plants
         ]
     rows = []
     for i, c in enumerate(cands):
@@ -127,8 +154,9 @@ def markdown(stages: list[list[dict[str, float]]]) -> str:
     lines = ["# Gain search of the classical controller", ""]
     lines += [
         f"Score: mean RMS‖e‖ (mm) over {', '.join(PRESETS)} × the training seeds, the worse "
-        f"of the nominal plant and the perturbed one ({PERTURBED}); min_margin and saturation "
-        "are the worst over both. Produced by `python scripts/tune_controller.py`.",
+        "of the nominal plant and two corners of the randomisation box (env.randomize: heavy, "
+        "soft, fast valves, worn seals; light, stiff, slow valves, new seals); min_margin and "
+        "saturation are the worst over the three. Produced by `python scripts/tune_controller.py`.",
         "",
     ]
     for k, rows in enumerate(stages, 1):

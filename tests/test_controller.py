@@ -224,7 +224,7 @@ def test_anti_windup_bounds_the_integrator() -> None:
     sim.reset(0, make_base_motion(cfg, np.random.default_rng(0)), np.random.default_rng(1))
     res = np.zeros((1, ctl.N_RES))
     res[0, ctl.RES_JOINT + 2] = 5.0  # 5 m/s telescope: impossible
-    log = np.concatenate([sim.run(res=res) for _ in range(10)], axis=1)[0]
+    log = np.concatenate([sim.run(res=res) for _ in range(5)], axis=1)[0]  # 0.1 s, mid-stroke
     assert np.all(log[-50:, core.LOG_U + 2] >= 1.0)
     assert np.all(np.abs(sim.cs[0, ctl.CS_INT : ctl.CS_INT + 3]) <= 1.0)
 
@@ -294,3 +294,15 @@ def test_batch_equals_single_runs() -> None:
             sim.reset(i, make_base_motion(cfg, waves), sensors)
         logs.append(np.concatenate([sim.run() for _ in range(20)], axis=1))
     np.testing.assert_array_equal(logs[0], np.concatenate(logs[1:], axis=0))
+
+
+def test_rollout_runs_the_plant_it_is_given() -> None:
+    """A plant differing from the controller's nominal model changes the numbers (the
+    controller keeps its nominal rows)."""
+    cp = ctl.pack_controller(CFG)
+    ep = [Episode("moderate", 0, cp)]
+    heavy = heave_gym.load_config(overrides={"manipulator.m_payload": 30.0})
+    nominal = rollout(CFG, ep, duration=6.0)[0].metrics
+    same = rollout(CFG, ep, duration=6.0, plant=CFG)[0].metrics
+    other = rollout(CFG, ep, duration=6.0, plant=heavy)[0].metrics
+    assert same == nominal and other["rms_e"] != nominal["rms_e"]
