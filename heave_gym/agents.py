@@ -212,12 +212,16 @@ def train(
     """Train ``algo`` on HeaveComp-v0 (residual unless ``env_kwargs["classical"]`` is False);
     writes ``model.zip``, ``model.json``, ``curve.csv``, checkpoints and TensorBoard logs into
     ``out``; returns the model path. ``resume``: a checkpoint zip (its replay buffer beside)."""
+    import numba
     import torch
     from stable_baselines3.common.vec_env import VecMonitor
 
     from heave_gym.sb3 import HeaveCompVecEnv
 
+    # one thread each: torch's and numba's OpenMP pools spin-wait, and oversubscribed they
+    # slow each other down several times over (the batch of a few envs needs no threads)
     torch.set_num_threads(1)
+    numba.set_num_threads(1)
     hp = load_hyperparams(algo, hyperparams)
     steps = int(total_steps or hp["n_timesteps"])
     out.mkdir(parents=True, exist_ok=True)
@@ -393,8 +397,7 @@ def evaluate(
         plots.plot_controllers(summary, out / f"controllers_{preset}.png", preset)
     curve = model_path.parent / "curve.csv"
     if curve.exists():
-        classical = float(np.mean(table[presets[0]]["classical"]["rms_e"]["values"]))
-        plot_learning_curve(curve, out / "learning_curve.png", classical)
+        plot_learning_curve(curve, out / "learning_curve.png")
     return summary
 
 
@@ -403,8 +406,10 @@ def _zeros(obs: np.ndarray) -> np.ndarray:
     return np.zeros((obs.shape[0], obs.shape[1] - 26))
 
 
-def plot_learning_curve(curve: Path, path: Path, classical_rms: float | None = None) -> Path:
-    """Validation RMS‖e‖ against training steps, the classical controller as a line."""
+def plot_learning_curve(curve: Path, path: Path) -> Path:
+    """Validation RMS‖e‖ against training steps, the classical controller as a line: the first
+    evaluation, made before any update, is the zero-initialised residual, i.e. the classical
+    controller on the same validation seeds."""
     from matplotlib.figure import Figure
 
     from heave_gym.io import write_atomic
@@ -413,8 +418,7 @@ def plot_learning_curve(curve: Path, path: Path, classical_rms: float | None = N
     fig = Figure(figsize=(7.0, 4.0), layout="constrained")
     ax = fig.subplots()
     ax.plot(rows[:, 0], rows[:, 1], "o-", color="tab:green", label="residual agent (validation)")
-    if classical_rms is not None:
-        ax.axhline(classical_rms, color="tab:blue", ls="--", label="classical controller")
+    ax.axhline(rows[0, 1], color="tab:blue", ls="--", label="classical controller (step 0)")
     ax.set_xlabel("environment steps")
     ax.set_ylabel("RMS ‖e‖ (mm)")
     ax.grid(alpha=0.3)

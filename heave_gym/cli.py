@@ -327,7 +327,7 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
         close()
     results = aggregate(records, "default", presets, controllers, seeds)
     markdown = summary_markdown(results, len(seeds), duration)
-    summary = {"command": " ".join(["heave-gym", *sys.argv[1:]]) if sys.argv else "",
+    summary = {"command": " ".join(["heave-gym", *args.argv]),
                "seeds": seeds, "duration": duration, "overrides": overrides,
                "controllers": controllers, "sea_states": presets, "results": results}  # fmt: skip
     write_summary(args.out, summary, markdown)
@@ -642,7 +642,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``heave-gym`` with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
+    args.argv = argv
     try:
         return args.func(args)
     except ConfigError as exc:
