@@ -7,6 +7,7 @@ Outputs go to ``baselines/results/<command>`` unless ``--out`` says otherwise; t
 results there were made by these two commands with no options.
 """
 
+import os
 import sys
 from pathlib import Path
 
@@ -17,5 +18,5 @@ RESULTS = Path(__file__).resolve().parent / "results"
 if __name__ == "__main__":
     args = sys.argv[1:]
     command = args.pop(0) if args and args[0] == "operability" else "benchmark"
-    out = [] if "--out" in args else ["--out", str(RESULTS / command)]
+    out = [] if "--out" in args else ["--out", os.path.relpath(RESULTS / command)]
     raise SystemExit(main([command, *out, *args]))
