@@ -236,3 +236,29 @@ def test_bad_shapes_are_refused():
         plant.set_state(np.zeros((1, 18)))
     with pytest.raises(ValueError, match="finite"):
         plant.set_state(np.full((2, 18), np.nan))
+
+
+def test_named_readouts_are_copies_of_the_state():
+    """The accessors read the right slices (against the state layout and the Manipulator),
+    and what a caller keeps never changes under it."""
+    plant = Plant(load_config(), 2)
+    rng = np.random.default_rng(0)
+    q = np.array([[1.5, 1.2, 0.05], [2.3, 2.0, 0.15]])
+    for e in range(2):
+        plant.reset(q[e], e)
+    x = plant.state
+    x[:, IQD : IQD + 3] = rng.normal(size=(2, 3))
+    plant.set_state(x)
+    man = plant.manipulator
+    np.testing.assert_array_equal(plant.joint_positions(), q)
+    np.testing.assert_array_equal(plant.joint_velocities(), x[:, IQD : IQD + 3])
+    pressures = plant.cylinder_pressures()
+    np.testing.assert_array_equal(pressures[..., 0], x[:, IPA : IPA + 3])
+    np.testing.assert_array_equal(pressures[..., 1], x[:, IPB : IPB + 3])
+    pistons = [man.cylinder_lengths(qe) - man.closed_lengths for qe in q]
+    np.testing.assert_allclose(plant.piston_positions(), pistons)
+    np.testing.assert_allclose(plant.tool_positions(), [man.tool_position(qe) for qe in q])
+    np.testing.assert_array_equal(plant.spool_positions(), 0.0)
+    kept = plant.joint_positions()
+    plant.advance(np.zeros((2, 2, 6)), np.full((2, 1, 3), 0.5))
+    np.testing.assert_array_equal(kept, q)
