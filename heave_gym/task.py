@@ -104,6 +104,8 @@ class Task:
         want = (self.size,) if n_envs is None else (n_envs, self.size)
         if a.shape != want:
             raise ValueError(f"action: expected shape {want} ({self.mode} mode), got {a.shape}")
+        if all(-1.0 <= v <= 1.0 for v in a.flat):  # the common case, and false for NaN
+            return a
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action: non-finite values {a.tolist()}")
         return np.clip(a, -1.0, 1.0)
