@@ -358,20 +358,17 @@ def evaluate(
     seeds = split_seeds("test", n_seeds)
     duration = config.sim.episode_duration if duration is None else duration
     model = load_model(model_path)
-    kwargs = {**read_metadata(model_path)["env_kwargs"], **(env_overrides or {})}
-    kwargs = {k: v for k, v in kwargs.items() if k in ENV_ARGS and k != "sea_state"}
+    kwargs = _trained_env_kwargs(model_path, env_overrides)
     check_fit(model_path, model, config, kwargs)
+    plant = {k: kwargs[k] for k in ("randomize",) if k in kwargs}  # the same plants for all
     agents: dict[str, tuple[Callable[[np.ndarray], np.ndarray], dict[str, Any]]] = {
-        "classical": (_zeros, {**kwargs, "classical": True}),
+        "classical": (_zeros, {**plant, "residual_mode": kwargs.get("residual_mode")}),
         "residual": (policy_fn(model), kwargs),
-        "passive": (_zeros, {**kwargs, "residual_mode": "valve", "classical": False}),
+        "passive": (_zeros, {**plant, "residual_mode": "valve", "classical": False}),
     }
-    agents["passive"][1].pop("residual_scale", None)
-    agents["classical"][1].pop("residual_scale", None)
     if pure_path is not None:
         pure = load_model(pure_path)
-        pure_kwargs = {**read_metadata(pure_path)["env_kwargs"], **(env_overrides or {})}
-        pure_kwargs = {k: v for k, v in pure_kwargs.items() if k in ENV_ARGS and k != "sea_state"}
+        pure_kwargs = _trained_env_kwargs(pure_path, env_overrides)
         check_fit(pure_path, pure, config, pure_kwargs)
         agents["pure_rl"] = (policy_fn(pure), pure_kwargs)
     records: dict[str, dict[str, Any]] = {}
@@ -399,6 +396,13 @@ def evaluate(
     if curve.exists():
         plot_learning_curve(curve, out / "learning_curve.png")
     return summary
+
+
+def _trained_env_kwargs(path: Path, overrides: dict[str, Any] | None) -> dict[str, Any]:
+    """The environment arguments a model was trained with (``model.json``), with
+    ``overrides`` on top; the training's sea-state mix is left out (evaluation sets it)."""
+    kwargs = {**read_metadata(path)["env_kwargs"], **(overrides or {})}
+    return {k: v for k, v in kwargs.items() if k in ENV_ARGS and k != "sea_state"}
 
 
 def _zeros(obs: np.ndarray) -> np.ndarray:

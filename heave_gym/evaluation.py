@@ -36,8 +36,10 @@ __all__ = [
 #: (evaluation during training) and training (gain search, RL training).
 SPLITS = {"test": 0, "validation": 10_000, "train": 100_000}
 
-TRACE_NAMES = ("t", "e_x", "e_y", "u1", "u2", "u3", "q1", "q2", "q3",
-               "pA1", "pA2", "pA3", "pB1", "pB2", "pB3", "h", "phi")  # fmt: skip
+#: columns of an agent-rate trace: time, the tick log's last row, chamber pressures, base
+TRACE_NAMES = ("t", *core.LOG_NAMES, "pA1", "pA2", "pA3", "pB1", "pB2", "pB3", "h", "phi")
+_LOG = slice(1, 1 + core.N_LOG)
+_PRESSURES = slice(_LOG.stop, _LOG.stop + 6)
 
 
 def split_seeds(split: str, n: int) -> list[int]:
@@ -95,9 +97,10 @@ class Recorder:
         if self.trace.shape[1]:
             row = self.trace[:, k]
             row[:, 0] = (k + 1) * m * self.dt_ctrl
-            row[:, 1:9] = log[:, -1, :]
-            row[:, 9:15] = sim.plant.state[:, core.IPA : core.IPB + 3]
-            row[:, 15:17] = [sim.motions[i](row[i, 0])[[0, 3]] for i in range(row.shape[0])]
+            row[:, _LOG] = log[:, -1, :]
+            row[:, _PRESSURES] = sim.plant.state[:, core.IPA : core.IPB + 3]
+            base = [sim.motions[i](row[i, 0])[[0, 3]] for i in range(row.shape[0])]
+            row[:, _PRESSURES.stop :] = base  # h, φ
 
     def metrics(self, i: int) -> dict[str, float]:
         """Episode i's metrics (:mod:`heave_gym.metrics`, without the ratio)."""
