@@ -19,7 +19,7 @@ from heave_gym.config import Config
 from heave_gym.randomize import check_ranges
 from heave_gym.sensors import Y_PA, Y_PB, Y_Q
 from heave_gym.simulation import Simulation, start_episode
-from heave_gym.task import Task
+from heave_gym.task import StepOutput, Task
 
 __all__ = ["DRAWN_SEEDS", "EnvBatch"]
 
@@ -27,6 +27,7 @@ __all__ = ["DRAWN_SEEDS", "EnvBatch"]
 #: :data:`heave_gym.evaluation.SPLITS` and above (held-out seeds lie below)
 DRAWN_SEEDS = (100_000, 2**31 - 1)
 OPTIONS = ("sea_state", "wave_seed")
+FAILURE = "non-finite plant state (the integrator diverged)"  # info["failure"]
 
 
 class EnvBatch:
@@ -57,17 +58,21 @@ class EnvBatch:
         self.sim = Simulation(config, n_envs)
         self.sim.cp[:] = self.task.controller_rows(self.sim.cp)
         self.dt = float(config.sim.dt_agent)
-        self.max_steps = round(config.sim.episode_duration / self.dt)
-        self.fail_reward = -float(config.env.reward.failure_penalty)
-        self._res = np.zeros_like(self.sim.res)
-        self.prev = np.zeros((n_envs, self.task.size))
-        self.obs = np.zeros((n_envs, *self.task.observation_space.shape), np.float32)
-        self.steps = np.zeros(n_envs, np.int64)
+        self.out = StepOutput.zeros(n_envs, self.task)  # the last step's results, per env
         self.failed = np.zeros(n_envs, bool)
-        self.tool_error = np.zeros((n_envs, 2))
         self.started = np.zeros(n_envs, bool)
         self.episode_seed = np.full(n_envs, -1, np.int64)
         self.last_log = np.zeros((n_envs, 0, core.N_LOG))
+
+    @property
+    def steps(self) -> np.ndarray:
+        """Agent steps taken in each environment's episode (N,)."""
+        return self.out.steps
+
+    @property
+    def obs(self) -> np.ndarray:
+        """Each environment's latest observation (N, n_obs)."""
+        return self.out.obs
 
     def reset_env(
         self, i: int, rng: np.random.Generator, options: dict[str, Any] | None = None
@@ -86,12 +91,12 @@ class EnvBatch:
         preset = options.get("sea_state") or self._pick_sea_state(rng)
         draw = start_episode(self.sim, i, int(seed), preset, self.randomize)
         self.episode_seed[i] = int(seed)
-        self.prev[i] = 0.0
-        self.steps[i], self.failed[i], self.started[i] = 0, False, True
-        self.tool_error[i] = 0.0
+        out = self.out
+        out.prev[i], out.steps[i], out.time[i], out.tool_error[i] = 0.0, 0, 0.0, 0.0
+        self.failed[i], self.started[i] = False, True
         self.sim.y[i] = self._rest_measurement(i)
-        self.obs[i] = self.task.observe(
-            self.sim.y[i : i + 1], self.sim.cs[i : i + 1], self.prev[i : i + 1]
+        out.obs[i] = self.task.observe(
+            self.sim.y[i : i + 1], self.sim.cs[i : i + 1], out.prev[i : i + 1]
         )[0]
         info: dict[str, Any] = {
             "wave_seed": int(seed),
@@ -125,44 +130,38 @@ class EnvBatch:
         y[Y_PB : Y_PB + 3] = x[core.IPB : core.IPB + 3]
         return y
 
-    def step(
-        self, actions: np.ndarray, checked: bool = False
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-        """Advance every environment one agent period with ``actions`` (N, size); ``checked``:
-        they already passed :meth:`Task.check_action`.
-
-        Returns observations (N, n_obs) (a fresh array), rewards, terminated, truncated (N,)
-        and info arrays: tool_error (N, 2), reward_tracking, reward_action,
-        reward_joint_limit, time (N,), and failure (N,) strings ("" when none) when some
-        environment failed.
-        """
+    def advance(self, actions: np.ndarray) -> bool:
+        """Advance every environment one agent period with checked ``actions`` (N, size) (see
+        :meth:`Task.check_action`); the results are in :attr:`out` (:meth:`Task.finish`).
+        Returns False when some environment failed (its state is no longer finite)."""
         if not self.started.all():
             raise RuntimeError("step: call reset() first")
         if self.failed.any():
             raise RuntimeError("step: an episode ended with a numerical failure; reset it first")
-        a = actions if checked else self.task.check_action(actions, self.n)
-        self.task.residual(a, self._res)
-        log = self.sim.run(res=self._res)
+        self.task.residual(actions, self.sim.res)
+        log = self.sim.run()
         self.last_log = log  # the period's tick log (N, ticks, N_LOG): evaluation reads it
-        self.steps += 1
-        finite = np.isfinite(self.sim.plant._x).all(axis=1)
-        terms = self.task.reward_terms(log, a)
-        reward = terms[0] + terms[1] + terms[2]
-        self.prev[:] = a
-        obs = self.task.observe(self.sim.y, self.sim.cs, self.prev)
-        info = {"reward_tracking": terms[0], "reward_action": terms[1],
-                "reward_joint_limit": terms[2], "time": self.steps * self.dt}  # fmt: skip
-        if finite.all():
-            self.tool_error[:] = log[:, -1, core.LOG_E : core.LOG_E + 2]
-        else:
-            bad = ~finite
-            self.failed |= bad
-            obs[bad] = self.obs[bad]
-            reward[bad] = self.fail_reward
-            terms[:, bad] = 0.0
-            self.tool_error[finite] = log[finite, -1, core.LOG_E : core.LOG_E + 2]
-            info["failure"] = np.where(bad, "non-finite plant state (the integrator diverged)", "")
-        info["tool_error"] = self.tool_error.copy()
-        self.obs = obs
-        truncated = (self.steps >= self.max_steps) & finite
-        return obs.copy(), reward, ~finite, truncated, info
+        sim = self.sim
+        ok = self.task.finish(log, actions, sim.plant._x, sim.y, sim.cs, self.out)
+        if not ok:
+            self.failed |= self.out.terminated
+        return ok
+
+    def step(
+        self, actions: np.ndarray, checked: bool = False
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """:meth:`advance` with ``actions`` (N, size), checked unless ``checked``; returns
+        fresh arrays: observations (N, n_obs), rewards, terminated, truncated (N,) and info
+        arrays: tool_error (N, 2), reward_tracking, reward_action, reward_joint_limit, time
+        (N,), and failure (N,) strings ("" when none) when some environment failed.
+        """
+        a = actions if checked else self.task.check_action(actions, self.n)
+        ok = self.advance(a)
+        out = self.out
+        info = {"reward_tracking": out.terms[0].copy(), "reward_action": out.terms[1].copy(),
+                "reward_joint_limit": out.terms[2].copy(), "time": out.time.copy(),
+                "tool_error": out.tool_error.copy()}  # fmt: skip
+        if not ok:
+            info["failure"] = np.where(out.terminated, FAILURE, "")
+        return (out.obs.copy(), out.reward.copy(), out.terminated.copy(), out.truncated.copy(),
+                info)  # fmt: skip

@@ -66,7 +66,7 @@ import math
 
 import numpy as np
 
-from heave_gym._jit import kernel
+from heave_gym._jit import kernel, tick
 from heave_gym.config import Config
 from heave_gym.dynamics import cylinder_kernel
 from heave_gym.hydraulics import valve_opening_for_speed
@@ -267,7 +267,7 @@ def _actuator(
     return min(max(u, -1.0), 1.0)
 
 
-@kernel
+@tick
 def controller_tick(
     y: np.ndarray,
     res: np.ndarray,

@@ -30,12 +30,13 @@ from typing import NamedTuple
 import numpy as np
 from numba import prange
 
-from heave_gym._jit import entry, entry_parallel, kernel
+from heave_gym._jit import entry, entry_parallel, kernel, tick
 from heave_gym.controller import CS_TARGET, CS_U, controller_tick, global_tool_position
 from heave_gym.dynamics import cylinder_kernel, mass_bias_kernel
 from heave_gym.hydraulics import clamp_pressure, cylinder_rates, spool_rates
 from heave_gym.kinematics import MECH_E, MECH_L_CLOSED, tool_position_kernel
 from heave_gym.sensors import N_Y, measure
+from heave_gym.waves import StreamArrays, member_table
 
 IQ, IQD, IPA, IPB, IS, ISD = 0, 3, 6, 9, 12, 15
 NX = 18
@@ -228,7 +229,7 @@ def guard_pressures(x: np.ndarray, hyd: tuple[np.ndarray, np.ndarray, np.ndarray
         x[IPB + i] = clamp_pressure(x[IPB + i], row)
 
 
-@kernel
+@tick
 def rk4_tick(
     x: np.ndarray,
     table: np.ndarray,
@@ -335,7 +336,7 @@ class Loop(NamedTuple):
     c: np.ndarray
 
 
-@kernel
+@tick
 def _log_tick(
     x: np.ndarray, table: np.ndarray, k: int, cs: np.ndarray, mech: np.ndarray, out: np.ndarray
 ) -> None:
@@ -350,7 +351,7 @@ def _log_tick(
 
 
 @kernel
-def _finite(x: np.ndarray) -> bool:
+def finite(x: np.ndarray) -> bool:
     """All entries finite (a loop: no temporary array in the tick loop)."""
     acc = 0.0
     for v in x:
@@ -382,23 +383,57 @@ def _closed_loop_one(
               np.empty((3, 2)), np.empty(3), np.empty(3))  # fmt: skip
     rows = (hyd[0], hyd[1], hyd[2])
     rows_c = (hyd_c[0], hyd_c[1], hyd_c[2])
+    q, qd, pa, pb, base = ws.q, ws.qd, lp.pa, lp.pb, ws.base  # bound once, not per tick
     for k in range(z.shape[0]):
         for i in range(3):
-            ws.q[i] = x[IQ + i]
-            ws.qd[i] = x[IQD + i]
-            lp.pa[i] = x[IPA + i]
-            lp.pb[i] = x[IPB + i]
+            q[i] = x[IQ + i]
+            qd[i] = x[IQD + i]
+            pa[i] = x[IPA + i]
+            pb[i] = x[IPB + i]
         for j in range(6):
-            ws.base[j] = table[k, j]
-        measure(ws.q, ws.qd, lp.pa, lp.pb, ws.base, z[k], sp, ss, lp.y)
+            base[j] = table[k, j]
+        measure(q, qd, pa, pb, base, z[k], sp, ss, lp.y)
         controller_tick(lp.y, res, mech_c, rows_c, cp, cs, dt_ctrl, lp.jac, lp.pinv,
                         lp.lengths, lp.c, lp.u)  # fmt: skip
         rk4_tick(x, table, k, lp.u, mech, rows, dt_ctrl, n_sub, ws)
         _log_tick(x, table, k, cs, mech, log[k])
-        if not _finite(x):
+        if not finite(x):
             log[k + 1 :] = np.nan
             break
     y[:] = lp.y
+
+
+@tick
+def _period_one(
+    e: int,
+    x: np.ndarray,
+    ss: np.ndarray,
+    cs: np.ndarray,
+    y: np.ndarray,
+    tables: np.ndarray,
+    noise: np.ndarray,
+    noise_pos: np.ndarray,
+    res: np.ndarray,
+    mech: np.ndarray,
+    hyd: np.ndarray,
+    mech_c: np.ndarray,
+    hyd_c: np.ndarray,
+    sp: np.ndarray,
+    cp: np.ndarray,
+    dt_ctrl: float,
+    n_sub: int,
+    log: np.ndarray,
+    waves: StreamArrays | None,
+) -> None:
+    """Environment ``e`` of :func:`advance_closed_loop`: its base table, its noise, its loop."""
+    n = log.shape[1]
+    if waves is not None:
+        member_table(waves, e, n, tables)
+    start = noise_pos[e]
+    noise_pos[e] = start + n
+    _closed_loop_one(x[e], ss[e], cs[e], y[e], tables[e], noise[e, start : start + n], res[e],
+                     mech[e], hyd[e], mech_c[e], hyd_c[e], sp[e], cp[e], dt_ctrl, n_sub,
+                     log[e])  # fmt: skip
 
 
 @entry
@@ -408,7 +443,8 @@ def advance_closed_loop(
     cs: np.ndarray,
     y: np.ndarray,
     tables: np.ndarray,
-    z: np.ndarray,
+    noise: np.ndarray,
+    noise_pos: np.ndarray,
     res: np.ndarray,
     mech: np.ndarray,
     hyd: np.ndarray,
@@ -419,21 +455,25 @@ def advance_closed_loop(
     dt_ctrl: float,
     n_sub: int,
     log: np.ndarray,
+    waves: StreamArrays | None,
 ) -> None:
-    """Advance a batch in place over ``n = z.shape[1]`` controller ticks, closed loop.
+    """Advance a batch in place over ``n = log.shape[1]`` controller ticks, closed loop.
 
     Each tick: the sensors sample the true state and the base at the tick's start
     (:func:`heave_gym.sensors.measure`), the controller computes the valve commands
     (:func:`heave_gym.controller.controller_tick`, residual ``res`` held over the call), and
     the plant advances ``n_sub`` RK4 steps. A non-finite state stops that environment (the
     rest of its log is NaN). Shapes (N environments): x (N, 18), ss (N, ·), cs (N, N_CS),
-    y (N, N_Y) the last sensor vector, out; tables (N, n+1, 6); z (N, n, N_NOISE) standard
-    normal draws; res (N, N_RES); mech, mech_c (N, MECH_SIZE) plant's and controller's
-    mechanics; hyd, hyd_c (N, 3, N_HYD); sp (N, N_SP); cp (N, N_CP); log (N, n, N_LOG), out.
+    y (N, N_Y) the last sensor vector, out; tables (N, n+1, 6) the base at the ticks, filled
+    here from ``waves`` (a :attr:`heave_gym.waves.BaseMotionStream.arrays`, advanced n ticks)
+    or, when None, given; noise (N, ·, N_NOISE) standard normal draws, of which environment e
+    uses the n from noise_pos[e] on (noise_pos advances by n); res (N, N_RES); mech, mech_c
+    (N, MECH_SIZE) plant's and controller's mechanics; hyd, hyd_c (N, 3, N_HYD); sp (N, N_SP);
+    cp (N, N_CP); log (N, n, N_LOG), out.
     """
     for e in range(x.shape[0]):
-        _closed_loop_one(x[e], ss[e], cs[e], y[e], tables[e], z[e], res[e], mech[e], hyd[e],
-                         mech_c[e], hyd_c[e], sp[e], cp[e], dt_ctrl, n_sub, log[e])  # fmt: skip
+        _period_one(e, x, ss, cs, y, tables, noise, noise_pos, res, mech, hyd, mech_c, hyd_c,
+                    sp, cp, dt_ctrl, n_sub, log, waves)  # fmt: skip
 
 
 @entry_parallel
@@ -443,7 +483,8 @@ def advance_closed_loop_parallel(
     cs: np.ndarray,
     y: np.ndarray,
     tables: np.ndarray,
-    z: np.ndarray,
+    noise: np.ndarray,
+    noise_pos: np.ndarray,
     res: np.ndarray,
     mech: np.ndarray,
     hyd: np.ndarray,
@@ -454,8 +495,9 @@ def advance_closed_loop_parallel(
     dt_ctrl: float,
     n_sub: int,
     log: np.ndarray,
+    waves: StreamArrays | None,
 ) -> None:
     """:func:`advance_closed_loop` with the batch spread over threads (the same numbers)."""
     for e in prange(x.shape[0]):
-        _closed_loop_one(x[e], ss[e], cs[e], y[e], tables[e], z[e], res[e], mech[e], hyd[e],
-                         mech_c[e], hyd_c[e], sp[e], cp[e], dt_ctrl, n_sub, log[e])  # fmt: skip
+        _period_one(e, x, ss, cs, y, tables, noise, noise_pos, res, mech, hyd, mech_c, hyd_c,
+                    sp, cp, dt_ctrl, n_sub, log, waves)  # fmt: skip

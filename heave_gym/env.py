@@ -10,7 +10,7 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
-from heave_gym.batch import EnvBatch
+from heave_gym.batch import FAILURE, EnvBatch
 from heave_gym.config import Config, load_config
 from heave_gym.controller import CS_TARGET
 
@@ -44,7 +44,7 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
     frame when the episode started. The paper's classical controller (weighted pseudo-inverse,
     null-space joint-limit avoidance, valve feed-forward and PI, at 1 kHz on sensor values)
     runs underneath; the agent's action is a residual on top of it. Each ``step`` advances one
-    agent period (``sim.dt_agent``, 20 ms: 20 controller ticks, 80 physics steps) in one
+    agent period (``sim.dt_agent``, 20 ms: 20 controller ticks, 60 physics steps) in one
     compiled call.
 
     ## Action Space
@@ -177,21 +177,27 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
         return obs, info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        a = self.batch.task.check_action(action, None)
-        obs, reward, terminated, truncated, arrays = self.batch.step(a[None], checked=True)
+        ok = self.batch.advance(self.batch.task.check_action(action, None)[None])
+        out = self.batch.out
         info: dict[str, Any] = {
-            "tool_error": arrays["tool_error"][0],
-            "reward_tracking": float(arrays["reward_tracking"][0]),
-            "reward_action": float(arrays["reward_action"][0]),
-            "reward_joint_limit": float(arrays["reward_joint_limit"][0]),
-            "time": float(arrays["time"][0]),
+            "tool_error": out.tool_error[0].copy(),
+            "reward_tracking": float(out.terms[0, 0]),
+            "reward_action": float(out.terms[1, 0]),
+            "reward_joint_limit": float(out.terms[2, 0]),
+            "time": float(out.time[0]),
         }
-        if "failure" in arrays:
-            info["failure"] = str(arrays["failure"][0])
+        if not ok:
+            info["failure"] = FAILURE
         self._trace.append(info["tool_error"])
         if self.render_mode == "human":
             self.render()
-        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), info
+        return (
+            out.obs[0].copy(),
+            float(out.reward[0]),
+            bool(out.terminated[0]),
+            bool(out.truncated[0]),
+            info,
+        )
 
     # --- rendering -------------------------------------------------------------------------
 

@@ -48,7 +48,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from heave_gym._jit import kernel
+from heave_gym._jit import kernel, tick
 from heave_gym.config import Config, ConfigError
 
 __all__ = [
@@ -177,7 +177,7 @@ def _mru(base: np.ndarray, z: np.ndarray, sp: np.ndarray, ss: np.ndarray, y: np.
     ss[SS_HEAD] = head
 
 
-@kernel
+@tick
 def measure(
     q: np.ndarray,
     qd: np.ndarray,

@@ -28,7 +28,9 @@ from heave_gym.randomize import Draw, apply_draw, draw
 from heave_gym.sensors import N_NOISE, N_Y, S_LATENCY, SS_RING, init_sensor_state, pack_sensors
 from heave_gym.waves import BaseMotion, make_base_motion, make_stream
 
-__all__ = ["Simulation", "episode_rngs", "start_episode"]
+NOISE_BLOCK = 500  # sensor-noise ticks drawn per generator call (25 agent periods)
+
+__all__ = ["NOISE_BLOCK", "Simulation", "episode_rngs", "start_episode"]
 
 
 def episode_rngs(
@@ -81,9 +83,13 @@ class Simulation:
         self.y = np.zeros((n, N_Y))
         self.res = np.zeros((n, N_RES))
         self.rngs: list[np.random.Generator] = [np.random.default_rng(0) for _ in range(n)]
+        # sensor noise drawn NOISE_BLOCK ticks at a time (the same numbers as tick by tick)
+        self.noise = np.empty((n, NOISE_BLOCK, N_NOISE))
+        self.noise_pos = np.full(n, NOISE_BLOCK, np.int64)
+        self._noise_left = 0  # ticks every environment has drawn ahead
         self.motions: list[BaseMotion | None] = [None] * n
         self.stream = None
-        self._buffers: tuple[np.ndarray, np.ndarray] | None = None
+        self._tables = np.empty((n, 0, 6))
 
     def _rows(self, given: np.ndarray | None, nominal: np.ndarray, name: str) -> np.ndarray:
         if given is None:
@@ -113,6 +119,8 @@ class Simulation:
         q0 = np.asarray(self.config.sim.start_pose if q0 is None else q0, dtype=np.float64)
         self.motions[env] = motion
         self.rngs[env] = rng
+        self.noise_pos[env] = self.noise.shape[1]  # draws of the previous generator dropped
+        self._noise_left = 0
         if self.stream is None or not self._stream_fits(motion):
             self._rebuild_stream(env, motion)
         else:
@@ -148,6 +156,22 @@ class Simulation:
     def _seek(self, env: int, tick: int) -> None:
         self.stream.reset(env, self.motions[env], tick * self.dt_ctrl)
 
+    def _draw_noise(self, n: int) -> None:
+        """Make sure every environment has n noise ticks drawn ahead: each tops its buffer up
+        from its own generator, in order, so the draws do not depend on the block size."""
+        if self._noise_left >= n:
+            return
+        old = self.noise.shape[1]
+        size = max(old, n)
+        fresh = self.noise if size == old else np.empty((self.n_envs, size, N_NOISE))
+        for i, g in enumerate(self.rngs):
+            kept = old - int(self.noise_pos[i])
+            fresh[i, :kept] = self.noise[i, old - kept :]
+            g.standard_normal(out=fresh[i, kept:])
+        self.noise = fresh
+        self.noise_pos[:] = 0
+        self._noise_left = size
+
     def run(self, n_ticks: int | None = None, res: np.ndarray | None = None) -> np.ndarray:
         """Advance every environment ``n_ticks`` controller ticks (default one agent period)
         with the residual ``res`` (N, N_RES) held; returns the tick log (N, n, N_LOG) of
@@ -157,17 +181,19 @@ class Simulation:
         n = self.ticks_per_agent if n_ticks is None else int(n_ticks)
         if res is not None:
             self.res[:] = res
-        if self._buffers is None or self._buffers[0].shape[1] != n + 1:
-            self._buffers = (np.empty((self.n_envs, n + 1, 6)), np.empty((self.n_envs, n, N_NOISE)))
-        tables, z = self._buffers  # consumed by the kernel below, never handed out
-        self.stream.next(n, tables)
-        for i, g in enumerate(self.rngs):
-            g.standard_normal(out=z[i])
+        if self._tables.shape[1] != n + 1:
+            self._tables = np.empty((self.n_envs, n + 1, 6))
+        waves = getattr(self.stream, "arrays", None)  # compiled streams advance in the kernel
+        if waves is None:
+            self.stream.next(n, self._tables)
+        self._draw_noise(n)
+        self._noise_left -= n
         log = np.empty((self.n_envs, n, core.N_LOG))
         kernel = core.advance_closed_loop_parallel if self.n_envs > 1 else core.advance_closed_loop
         p = self.plant
-        kernel(p._x, self.ss, self.cs, self.y, tables, z, self.res, p.mech, p.hyd, self.mech_c,
-               self.hyd_c, self.sp, self.cp, self.dt_ctrl, p.n_sub, log)  # fmt: skip
+        kernel(p._x, self.ss, self.cs, self.y, self._tables, self.noise, self.noise_pos,
+               self.res, p.mech, p.hyd, self.mech_c, self.hyd_c, self.sp, self.cp, self.dt_ctrl,
+               p.n_sub, log, waves)  # fmt: skip
         return log
 
 

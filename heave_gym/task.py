@@ -9,16 +9,17 @@ outputs and tick log into N observations and rewards. The single environment
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 from gymnasium import spaces
 
 from heave_gym import controller as ctl
 from heave_gym import core
-from heave_gym._jit import entry
+from heave_gym._jit import entry, kernel
 from heave_gym.config import Config, ConfigError
 
-__all__ = ["MODES", "OBS_CLIP", "Task", "observation_names"]
+__all__ = ["MODES", "OBS_CLIP", "StepOutput", "Task", "observation_names"]
 
 #: residual mode → (first index in the residual row, action size)
 MODES = {"task_velocity": (ctl.RES_TASK, 2), "joint_velocity": (ctl.RES_JOINT, 3),
@@ -67,8 +68,11 @@ class Task:
         self.observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, (n_obs,), np.float32)
         self._norm = self._normalisation(n_obs)
         r, man = config.env.reward, config.manipulator
+        dt = float(config.sim.dt_agent)
+        max_steps = round(config.sim.episode_duration / dt)
         self._reward = np.array([1.0 / r.error_scale**2, r.action_weight, r.margin_weight,
-                                 r.margin_threshold, *man.q_min, *man.q_max])  # fmt: skip
+                                 r.margin_threshold, *man.q_min, *man.q_max,
+                                 r.failure_penalty, max_steps, dt])  # fmt: skip
 
     def _normalisation(self, n_obs: int) -> tuple[np.ndarray, np.ndarray]:
         """(offset, 1/scale) per observation entry: (raw − offset) / scale is O(1)."""
@@ -111,9 +115,9 @@ class Task:
         return np.clip(a, -1.0, 1.0)
 
     def residual(self, actions: np.ndarray, out: np.ndarray) -> None:
-        """Write scaled actions (N, size) into residual rows ``out`` (N, N_RES)."""
-        out[:] = 0.0
-        out[:, self.offset : self.offset + self.size] = actions * self.scale
+        """Write scaled actions (N, size) into the mode's entries of the residual rows ``out``
+        (N, N_RES); the other levels' entries are left as they are (zero from the reset)."""
+        np.multiply(actions, self.scale, out=out[:, self.offset : self.offset + self.size])
 
     # --- observation and reward ------------------------------------------------------------
 
@@ -124,14 +128,80 @@ class Task:
         _observe(y, cs, prev_action, self._norm[0], self._norm[1], obs)
         return obs
 
-    def reward_terms(self, log: np.ndarray, actions: np.ndarray) -> dict[str, np.ndarray]:
-        """The reward's terms (N,) each: tracking −mean over the period's ticks of
-        (‖e‖/e_scale)², action −w_a mean(a²), joint limit −w_m Σ_i max(0, 1 − m_i/m_0)² with
-        m_i the joint's margin to its nearer limit over its range at the step's end.
-        Rows of the (3, N) result: tracking, action, joint_limit."""
-        terms = np.empty((3, log.shape[0]))
-        _reward_terms(log, actions, self._reward, terms)
-        return terms
+    def finish(
+        self,
+        log: np.ndarray,
+        actions: np.ndarray,
+        x: np.ndarray,
+        y: np.ndarray,
+        cs: np.ndarray,
+        out: StepOutput,
+    ) -> bool:
+        """After a period: the step's results into ``out`` in one compiled call; True when
+        every plant state ``x`` (N, 18) is finite.
+
+        Per environment: the reward's terms (rows of ``out.terms`` (3, N): tracking −mean over
+        the period's ticks of (‖e‖/e_scale)², action −w_a mean(a²), joint limit
+        −w_m Σ_i max(0, 1 − m_i/m_0)² with m_i the joint's margin to its nearer limit over its
+        range at the step's end) and their sum; the step count and time; ``prev`` = actions;
+        and, where the state is finite, the observation (into ``out.obs``, from ``y``, ``cs``
+        and the new ``prev``), the true tool error (``log``'s last tick) and truncation at
+        ``max_steps``. Where it is not: terminated, reward −``failure_penalty``, terms 0, the
+        previous observation and tool error kept.
+        """
+        return _finish(log, actions, x, y, cs, self._norm[0], self._norm[1], self._reward,
+                       out.prev, out.obs, out.terms, out.reward, out.tool_error, out.steps,
+                       out.time, out.terminated, out.truncated)  # fmt: skip
+
+
+class StepOutput(NamedTuple):
+    """The arrays :meth:`Task.finish` writes, one row or entry per environment."""
+
+    prev: np.ndarray  # (N, size) the last action
+    obs: np.ndarray  # (N, n_obs) float32
+    terms: np.ndarray  # (3, N) tracking, action, joint_limit
+    reward: np.ndarray  # (N,)
+    tool_error: np.ndarray  # (N, 2) m
+    steps: np.ndarray  # (N,) int64 agent steps in the episode
+    time: np.ndarray  # (N,) s
+    terminated: np.ndarray  # (N,) bool
+    truncated: np.ndarray  # (N,) bool
+
+    @classmethod
+    def zeros(cls, n_envs: int, task: Task) -> StepOutput:
+        n_obs = task.observation_space.shape[0]
+        return cls(np.zeros((n_envs, task.size)), np.zeros((n_envs, n_obs), np.float32),
+                   np.zeros((3, n_envs)), np.zeros(n_envs), np.zeros((n_envs, 2)),
+                   np.zeros(n_envs, np.int64), np.zeros(n_envs), np.zeros(n_envs, bool),
+                   np.zeros(n_envs, bool))  # fmt: skip
+
+
+@kernel
+def _observe_row(
+    y: np.ndarray,
+    cs: np.ndarray,
+    prev: np.ndarray,
+    offset: np.ndarray,
+    inv_scale: np.ndarray,
+    raw: np.ndarray,
+    obs: np.ndarray,
+) -> None:
+    """One observation row (table of :mod:`heave_gym.env`): normalised, finite, clipped."""
+    for i in range(16):  # q, q̇, p_A, p_B, MRU (h, ḣ, φ, φ̇): the sensor vector's order
+        raw[i] = y[i]
+    for i in range(2):
+        raw[16 + i] = cs[ctl.CS_XERR + i]
+        raw[18 + i] = cs[ctl.CS_XDREF + i]
+    for i in range(3):
+        raw[20 + i] = cs[ctl.CS_QDREF + i]
+        raw[23 + i] = min(max(cs[ctl.CS_U + i], -1.0), 1.0)
+    for i in range(prev.size):
+        raw[26 + i] = prev[i]
+    for i in range(raw.size):
+        v = (raw[i] - offset[i]) * inv_scale[i]
+        if not np.isfinite(v):
+            v = 0.0 if np.isnan(v) else OBS_CLIP * np.sign(v)
+        obs[i] = min(max(v, -OBS_CLIP), OBS_CLIP)
 
 
 @entry
@@ -143,45 +213,76 @@ def _observe(
     inv_scale: np.ndarray,
     obs: np.ndarray,
 ) -> None:
-    """Observation rows (table of :mod:`heave_gym.env`): normalised, finite, clipped."""
-    n_prev = prev.shape[1]
-    raw = np.empty(26 + n_prev)
+    """Observation rows of N environments."""
+    raw = np.empty(26 + prev.shape[1])
     for e in range(y.shape[0]):
-        for i in range(16):  # q, q̇, p_A, p_B, MRU (h, ḣ, φ, φ̇): the sensor vector's order
-            raw[i] = y[e, i]
-        for i in range(2):
-            raw[16 + i] = cs[e, ctl.CS_XERR + i]
-            raw[18 + i] = cs[e, ctl.CS_XDREF + i]
-        for i in range(3):
-            raw[20 + i] = cs[e, ctl.CS_QDREF + i]
-            raw[23 + i] = min(max(cs[e, ctl.CS_U + i], -1.0), 1.0)
-        for i in range(n_prev):
-            raw[26 + i] = prev[e, i]
-        for i in range(raw.size):
-            v = (raw[i] - offset[i]) * inv_scale[i]
-            if not np.isfinite(v):
-                v = 0.0 if np.isnan(v) else OBS_CLIP * np.sign(v)
-            obs[e, i] = min(max(v, -OBS_CLIP), OBS_CLIP)
+        _observe_row(y[e], cs[e], prev[e], offset, inv_scale, raw, obs[e])
+
+
+@kernel
+def _reward_row(log: np.ndarray, a: np.ndarray, rw: np.ndarray) -> tuple[float, float, float]:
+    """Tracking, action and joint-limit terms of one environment's period; ``rw`` =
+    (1/e_scale², w_a, w_m, m_0, q_min[3], q_max[3], failure penalty, max steps, dt)."""
+    n_ticks = log.shape[0]
+    acc = 0.0
+    for k in range(n_ticks):
+        acc += log[k, core.LOG_E] ** 2 + log[k, core.LOG_E + 1] ** 2
+    tracking = -acc / n_ticks * rw[0]
+    acc = 0.0
+    for i in range(a.size):
+        acc += a[i] ** 2
+    action = -rw[1] * acc / a.size
+    acc = 0.0
+    for i in range(3):
+        q = log[n_ticks - 1, core.LOG_Q + i]
+        lo, hi = rw[4 + i], rw[7 + i]
+        margin = min(q - lo, hi - q) / (hi - lo)
+        acc += max(0.0, 1.0 - margin / rw[3]) ** 2
+    return tracking, action, -rw[2] * acc
 
 
 @entry
-def _reward_terms(log: np.ndarray, a: np.ndarray, rw: np.ndarray, out: np.ndarray) -> None:
-    """Rows of ``out`` (3, N): tracking, action, joint-limit terms; ``rw`` = (1/e_scale², w_a,
-    w_m, m_0, q_min[3], q_max[3])."""
+def _finish(
+    log: np.ndarray,
+    a: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    cs: np.ndarray,
+    offset: np.ndarray,
+    inv_scale: np.ndarray,
+    rw: np.ndarray,
+    prev: np.ndarray,
+    obs: np.ndarray,
+    terms: np.ndarray,
+    reward: np.ndarray,
+    tool_error: np.ndarray,
+    steps: np.ndarray,
+    time: np.ndarray,
+    terminated: np.ndarray,
+    truncated: np.ndarray,
+) -> bool:
+    """:meth:`Task.finish` for N environments."""
+    raw = np.empty(26 + prev.shape[1])
     n_ticks = log.shape[1]
-    for e in range(log.shape[0]):
-        acc = 0.0
-        for k in range(n_ticks):
-            acc += log[e, k, core.LOG_E] ** 2 + log[e, k, core.LOG_E + 1] ** 2
-        out[0, e] = -acc / n_ticks * rw[0]
-        acc = 0.0
+    all_finite = True
+    for e in range(x.shape[0]):
+        ok = core.finite(x[e])
+        all_finite &= ok
+        steps[e] += 1
+        time[e] = steps[e] * rw[12]
         for i in range(a.shape[1]):
-            acc += a[e, i] ** 2
-        out[1, e] = -rw[1] * acc / a.shape[1]
-        acc = 0.0
-        for i in range(3):
-            q = log[e, n_ticks - 1, core.LOG_Q + i]
-            lo, hi = rw[4 + i], rw[7 + i]
-            margin = min(q - lo, hi - q) / (hi - lo)
-            acc += max(0.0, 1.0 - margin / rw[3]) ** 2
-        out[2, e] = -rw[2] * acc
+            prev[e, i] = a[e, i]
+        terminated[e] = not ok
+        if ok:
+            tracking, action, margin = _reward_row(log[e], a[e], rw)
+            terms[0, e], terms[1, e], terms[2, e] = tracking, action, margin
+            reward[e] = tracking + action + margin
+            _observe_row(y[e], cs[e], prev[e], offset, inv_scale, raw, obs[e])
+            tool_error[e, 0] = log[e, n_ticks - 1, core.LOG_E]
+            tool_error[e, 1] = log[e, n_ticks - 1, core.LOG_E + 1]
+            truncated[e] = steps[e] >= rw[11]
+        else:
+            terms[0, e] = terms[1, e] = terms[2, e] = 0.0
+            reward[e] = -rw[10]
+            truncated[e] = False
+    return all_finite

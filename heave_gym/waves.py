@@ -400,6 +400,20 @@ def base_table(
         tick[b] += n
 
 
+StreamArrays = tuple  # BaseMotionStream.arrays: base_table's arguments but n, out
+
+
+@njit(cache=True)
+def member_table(arrays: StreamArrays, b: int, n: int, out: FloatArray) -> None:
+    """:func:`base_table` for member ``b`` alone into ``out[b]`` (out: N, >= n+1, 6); ``arrays`` is
+    :attr:`BaseMotionStream.arrays`. Touches only member b's rows: members may run in
+    parallel, and the numbers are those of the batched call."""
+    phasor, pow_re, pow_im, c_heave, c_pitch, omega, ramp_time, t_start, tick, dt, work = arrays
+    base_table(phasor[b : b + 1], pow_re[b : b + 1], pow_im[b : b + 1], c_heave[b : b + 1],
+               c_pitch[b : b + 1], omega[b : b + 1], ramp_time[b : b + 1], t_start[b : b + 1],
+               tick[b : b + 1], dt, n, out[b : b + 1], work[b : b + 1])  # fmt: skip
+
+
 # ---------------------------------------------------------------------------------------------
 # Sources
 # ---------------------------------------------------------------------------------------------
@@ -714,10 +728,9 @@ class BaseMotionStream:
     """Phasor state of N cosine series; ``next(n)`` gives the (N, n+1, 6) table of the next n
     ticks (row 0 repeats the previous call's row n) and advances by n ticks.
 
-    Its arrays are :func:`base_table`'s arguments, so a compiled step can call
-    ``base_table(s.phasor, s.pow_re, s.pow_im, s.c_heave, s.c_pitch, s.omega, s.ramp_time,
-    s.t_start, s.tick, s.dt, n, out, s.work)`` itself. Series with fewer components than the
-    largest are zero-padded; ``block`` is the kernel's J.
+    Its arrays are :func:`base_table`'s arguments, so a compiled step advances it itself
+    (:attr:`arrays`, :func:`member_table`). Series with fewer components than the largest are
+    zero-padded; ``block`` is the kernel's J.
     """
 
     def __init__(
@@ -755,6 +768,13 @@ class BaseMotionStream:
     def t(self) -> FloatArray:
         """Time of the current tick (row 0 of the next table), shape (N,)."""
         return self.t_start + self.tick * self.dt
+
+    @property
+    def arrays(self) -> StreamArrays:
+        """(phasor, pow_re, pow_im, c_heave, c_pitch, omega, ramp_time, t_start, tick, dt,
+        work): the state a compiled step advances itself with :func:`member_table`."""
+        return (self.phasor, self.pow_re, self.pow_im, self.c_heave, self.c_pitch, self.omega,
+                self.ramp_time, self.t_start, self.tick, self.dt, self.work)  # fmt: skip
 
     def next(self, n: int, out: FloatArray | None = None) -> FloatArray:
         """Table of the ticks 0..n from the current one, shape (N, n+1, 6); advances n ticks."""
