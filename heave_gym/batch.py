@@ -61,6 +61,7 @@ class EnvBatch:
         self.out = StepOutput.zeros(n_envs, self.task)  # the last step's results, per env
         self.failed = np.zeros(n_envs, bool)
         self.started = np.zeros(n_envs, bool)
+        self._ready = False  # started.all() and not failed.any(), kept up to date
         self.episode_seed = np.full(n_envs, -1, np.int64)
         self.last_log = np.zeros((n_envs, 0, core.N_LOG))
 
@@ -94,6 +95,7 @@ class EnvBatch:
         out = self.out
         out.prev[i], out.steps[i], out.time[i], out.tool_error[i] = 0.0, 0, 0.0, 0.0
         self.failed[i], self.started[i] = False, True
+        self._ready = bool(self.started.all() and not self.failed.any())
         self.sim.y[i] = self._rest_measurement(i)
         out.obs[i] = self.task.observe(
             self.sim.y[i : i + 1], self.sim.cs[i : i + 1], out.prev[i : i + 1]
@@ -120,6 +122,7 @@ class EnvBatch:
         if self.failed[i]:
             self.sim.plant._x[i] = self.sim.plant.rest_state(self.config.sim.start_pose, i)
             self.failed[i] = False
+            self._ready = bool(self.started.all() and not self.failed.any())
 
     def _rest_measurement(self, i: int) -> np.ndarray:
         """The sensor vector before the first tick: the exact rest state on a level base."""
@@ -134,9 +137,9 @@ class EnvBatch:
         """Advance every environment one agent period with checked ``actions`` (N, size) (see
         :meth:`Task.check_action`); the results are in :attr:`out` (:meth:`Task.finish`).
         Returns False when some environment failed (its state is no longer finite)."""
-        if not self.started.all():
-            raise RuntimeError("step: call reset() first")
-        if self.failed.any():
+        if not self._ready:
+            if not self.started.all():
+                raise RuntimeError("step: call reset() first")
             raise RuntimeError("step: an episode ended with a numerical failure; reset it first")
         self.task.residual(actions, self.sim.res)
         log = self.sim.run()
@@ -145,6 +148,7 @@ class EnvBatch:
         ok = self.task.finish(log, actions, sim.plant._x, sim.y, sim.cs, self.out)
         if not ok:
             self.failed |= self.out.terminated
+            self._ready = False
         return ok
 
     def step(

@@ -32,7 +32,7 @@ from numba import prange
 
 from heave_gym._jit import entry, entry_parallel, kernel, tick
 from heave_gym.controller import CS_TARGET, CS_U, controller_tick, global_tool_position
-from heave_gym.dynamics import cylinder_kernel, mass_bias_kernel
+from heave_gym.dynamics import base_frame_acceleration, cylinder_kernel, mass_bias_felt
 from heave_gym.hydraulics import clamp_pressure, cylinder_rates, spool_rates
 from heave_gym.kinematics import MECH_E, MECH_L_CLOSED, tool_position_kernel
 from heave_gym.sensors import N_Y, measure
@@ -131,6 +131,8 @@ class Workspace(NamedTuple):
     k4: np.ndarray
     xt: np.ndarray
     base: np.ndarray
+    base_mid: np.ndarray
+    base_end: np.ndarray
     q: np.ndarray
     qd: np.ndarray
     mass: np.ndarray
@@ -145,7 +147,8 @@ class Workspace(NamedTuple):
 def workspace() -> Workspace:
     """Fresh :class:`Workspace`."""
     return Workspace(
-        np.empty(NX), np.empty(NX), np.empty(NX), np.empty(NX), np.empty(NX), np.empty(6),
+        np.empty(NX), np.empty(NX), np.empty(NX), np.empty(NX), np.empty(NX),
+        np.empty(6), np.empty(6), np.empty(6),
         np.empty(3), np.empty(3), np.empty((3, 3)), np.empty(3), np.empty(3), np.empty(3),
         np.empty(3), np.empty(3),
     )  # fmt: skip
@@ -177,6 +180,7 @@ def _cylinder(
 def plant_rhs(
     x: np.ndarray,
     base: np.ndarray,
+    felt: tuple[float, float],
     u: np.ndarray,
     mech: np.ndarray,
     hyd: tuple[np.ndarray, np.ndarray, np.ndarray],
@@ -186,7 +190,8 @@ def plant_rhs(
     """Time derivative ``dx`` of the plant state ``x`` for valve commands ``u[3]``.
 
     Joint torques τ = C(q)ᵀ F (18) from the piston forces, then M(q) q̈ = τ − b(q, q̇, base).
-    ``hyd`` holds the three cylinders' parameter rows.
+    ``felt`` is :func:`heave_gym.dynamics.base_frame_acceleration` of ``base``; ``hyd`` holds
+    the three cylinders' parameter rows.
     """
     for i in range(3):
         ws.q[i] = x[IQ + i]
@@ -195,7 +200,7 @@ def plant_rhs(
     _cylinder(0, x, u[0], mech, hyd[0], ws, dx)
     _cylinder(1, x, u[1], mech, hyd[1], ws, dx)
     _cylinder(2, x, u[2], mech, hyd[2], ws, dx)
-    mass_bias_kernel(ws.q, ws.qd, base, mech, ws.mass, ws.bias)
+    mass_bias_felt(ws.q, ws.qd, base, felt, mech, ws.mass, ws.bias)
     for i in range(3):
         ws.tau[i] -= ws.bias[i]
     solve3(ws.mass, ws.tau, ws.qdd)
@@ -209,9 +214,11 @@ def rhs(
 ) -> np.ndarray:
     """Python-callable :func:`plant_rhs` for one environment (reference solvers, tests)."""
     dx = np.empty(NX)
+    base = np.asarray(base, dtype=np.float64)
     plant_rhs(
         np.ascontiguousarray(x, dtype=np.float64),
-        np.asarray(base, dtype=np.float64),
+        base,
+        base_frame_acceleration(base, mech),
         np.asarray(u, dtype=np.float64),
         mech,
         (hyd[0], hyd[1], hyd[2]),
@@ -241,24 +248,35 @@ def rk4_tick(
     n_sub: int,
     ws: Workspace,
 ) -> None:
-    """Advance ``x`` in place over controller tick ``k`` by ``n_sub`` classical RK4 steps."""
-    k1, k2, k3, k4, xt, base = ws.k1, ws.k2, ws.k3, ws.k4, ws.xt, ws.base
+    """Advance ``x`` in place over controller tick ``k`` by ``n_sub`` classical RK4 steps.
+
+    The base is sampled at the steps' ends and midpoints only (a step starts where the
+    previous one ended; stages 2 and 3 share the midpoint), with its felt acceleration.
+    """
+    k1, k2, k3, k4, xt = ws.k1, ws.k2, ws.k3, ws.k4, ws.xt
+    b0, bm, b1 = ws.base, ws.base_mid, ws.base_end
     h = dt_ctrl / n_sub
+    base_at(table, k, 0.0, dt_ctrl, b1)
+    f1 = base_frame_acceleration(b1, mech)
     for j in range(n_sub):
+        for i in range(6):
+            b0[i] = b1[i]
+        f0 = f1
         s0 = j / n_sub
-        base_at(table, k, s0, dt_ctrl, base)
-        plant_rhs(x, base, u, mech, hyd, ws, k1)
+        plant_rhs(x, b0, f0, u, mech, hyd, ws, k1)
         for i in range(NX):
             xt[i] = x[i] + 0.5 * h * k1[i]
-        base_at(table, k, s0 + 0.5 / n_sub, dt_ctrl, base)
-        plant_rhs(xt, base, u, mech, hyd, ws, k2)
+        base_at(table, k, s0 + 0.5 / n_sub, dt_ctrl, bm)
+        fm = base_frame_acceleration(bm, mech)
+        plant_rhs(xt, bm, fm, u, mech, hyd, ws, k2)
         for i in range(NX):
             xt[i] = x[i] + 0.5 * h * k2[i]
-        plant_rhs(xt, base, u, mech, hyd, ws, k3)
+        plant_rhs(xt, bm, fm, u, mech, hyd, ws, k3)
         for i in range(NX):
             xt[i] = x[i] + h * k3[i]
-        base_at(table, k, (j + 1.0) / n_sub, dt_ctrl, base)
-        plant_rhs(xt, base, u, mech, hyd, ws, k4)
+        base_at(table, k, (j + 1.0) / n_sub, dt_ctrl, b1)
+        f1 = base_frame_acceleration(b1, mech)
+        plant_rhs(xt, b1, f1, u, mech, hyd, ws, k4)
         for i in range(NX):
             x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         guard_pressures(x, hyd)

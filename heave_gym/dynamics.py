@@ -103,8 +103,10 @@ __all__ = [
     "BASE_PHIDD",
     "BASE_SIZE",
     "Manipulator",
+    "base_frame_acceleration",
     "cylinder_kernel",
     "kinetic_energy_kernel",
+    "mass_bias_felt",
     "mass_bias_kernel",
     "mass_matrix_kernel",
     "potential_energy_kernel",
@@ -176,8 +178,11 @@ def _write_mass(m11: float, m12: float, m13: float, m22: float, m33: float, mm: 
 
 
 @kernel
-def _base_acceleration(base: np.ndarray, e: float, g: float) -> tuple[float, float]:
-    """A(φ)(ẍ_A + g ŷ) in {b}: x_A of (32) differentiated twice, A(φ) of (31)."""
+def base_frame_acceleration(base: np.ndarray, mech: np.ndarray) -> tuple[float, float]:
+    """Gravity and base acceleration felt in {b}, A(φ)(ẍ_A + g ŷ): x_A of (32) differentiated
+    twice, A(φ) of (31). A function of the base alone: the integrator computes it once per
+    base sample for the stages that share it."""
+    e, g = mech[MECH_E], mech[MECH_G]
     cphi = math.cos(base[BASE_PHI])
     sphi = math.sin(base[BASE_PHI])
     phid = base[BASE_PHID]
@@ -209,13 +214,27 @@ def mass_bias_kernel(
     DESIGN.md's M q̈ + b = τ with the base terms of (31)-(33); closed form in the module
     docstring.
     """
+    mass_bias_felt(q, qd, base, base_frame_acceleration(base, mech), mech, mm, b)
+
+
+@kernel
+def mass_bias_felt(
+    q: np.ndarray,
+    qd: np.ndarray,
+    base: np.ndarray,
+    felt: tuple[float, float],
+    mech: np.ndarray,
+    mm: np.ndarray,
+    b: np.ndarray,
+) -> None:
+    """:func:`mass_bias_kernel` with ``felt`` = :func:`base_frame_acceleration` of ``base``."""
     l1 = mech[MECH_L1]
     c_in = mech[MECH_C_INNER]
     c1, s1, c12, s12, cq2, sq2 = _angles(q)
     m11, m12, m13, m22, m33 = _mass_entries(cq2, sq2, q[2], mech)
     _write_mass(m11, m12, m13, m22, m33, mm)
 
-    gbx, gby = _base_acceleration(base, mech[MECH_E], mech[MECH_G])
+    gbx, gby = felt
     phidd = base[BASE_PHIDD]
     w1 = base[BASE_PHID] + qd[0]
     w2 = w1 - qd[1]

@@ -179,25 +179,21 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         ok = self.batch.advance(self.batch.task.check_action(action, None)[None])
         out = self.batch.out
+        tracking, action_term, joint_limit = out.terms[:, 0].tolist()
         info: dict[str, Any] = {
             "tool_error": out.tool_error[0].copy(),
-            "reward_tracking": float(out.terms[0, 0]),
-            "reward_action": float(out.terms[1, 0]),
-            "reward_joint_limit": float(out.terms[2, 0]),
-            "time": float(out.time[0]),
+            "reward_tracking": tracking,
+            "reward_action": action_term,
+            "reward_joint_limit": joint_limit,
+            "time": out.time.item(0),
         }
         if not ok:
             info["failure"] = FAILURE
         self._trace.append(info["tool_error"])
         if self.render_mode == "human":
             self.render()
-        return (
-            out.obs[0].copy(),
-            float(out.reward[0]),
-            bool(out.terminated[0]),
-            bool(out.truncated[0]),
-            info,
-        )
+        reward, done, cut = out.reward.item(0), out.terminated.item(0), out.truncated.item(0)
+        return out.obs[0].copy(), reward, done, cut, info
 
     # --- rendering -------------------------------------------------------------------------
 

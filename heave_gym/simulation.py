@@ -89,6 +89,8 @@ class Simulation:
         self._noise_left = 0  # ticks every environment has drawn ahead
         self.motions: list[BaseMotion | None] = [None] * n
         self.stream = None
+        self._waves = None  # the stream's arrays when the kernel advances it itself
+        self._ready = False  # every environment reset at least once
         self._tables = np.empty((n, 0, 6))
 
     def _rows(self, given: np.ndarray | None, nominal: np.ndarray, name: str) -> np.ndarray:
@@ -125,6 +127,7 @@ class Simulation:
             self._rebuild_stream(env, motion)
         else:
             self.stream.reset(env, motion)
+        self._ready = None not in self.motions
         base0 = motion(0.0)
         self.plant.reset(q0, env)
         xb, yb = self.plant.manipulator.tool_position(q0)
@@ -148,6 +151,7 @@ class Simulation:
         sources = [m if m is not None else motion for m in self.motions]
         old = self.stream
         self.stream = make_stream(sources, self.dt_ctrl)
+        self._waves = getattr(self.stream, "arrays", None)  # compiled: advanced in the kernel
         if old is not None:
             for e in range(self.n_envs):
                 if e != env:
@@ -159,8 +163,6 @@ class Simulation:
     def _draw_noise(self, n: int) -> None:
         """Make sure every environment has n noise ticks drawn ahead: each tops its buffer up
         from its own generator, in order, so the draws do not depend on the block size."""
-        if self._noise_left >= n:
-            return
         old = self.noise.shape[1]
         size = max(old, n)
         fresh = self.noise if size == old else np.empty((self.n_envs, size, N_NOISE))
@@ -176,17 +178,18 @@ class Simulation:
         """Advance every environment ``n_ticks`` controller ticks (default one agent period)
         with the residual ``res`` (N, N_RES) held; returns the tick log (N, n, N_LOG) of
         :mod:`heave_gym.core` (true global tool error, unclipped commands, q)."""
-        if self.stream is None or None in self.motions:
+        if not self._ready:
             raise RuntimeError("run: reset every environment first")
         n = self.ticks_per_agent if n_ticks is None else int(n_ticks)
         if res is not None:
             self.res[:] = res
         if self._tables.shape[1] != n + 1:
             self._tables = np.empty((self.n_envs, n + 1, 6))
-        waves = getattr(self.stream, "arrays", None)  # compiled streams advance in the kernel
+        waves = self._waves
         if waves is None:
             self.stream.next(n, self._tables)
-        self._draw_noise(n)
+        if self._noise_left < n:
+            self._draw_noise(n)
         self._noise_left -= n
         log = np.empty((self.n_envs, n, core.N_LOG))
         kernel = core.advance_closed_loop_parallel if self.n_envs > 1 else core.advance_closed_loop
