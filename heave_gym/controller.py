@@ -63,6 +63,7 @@ CS_U + 0..2 (u before the clip); CS_PF + 0..2 the filtered p̄_A (Pa).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -81,11 +82,13 @@ __all__ = [
     "RES_JOINT",
     "RES_TASK",
     "RES_VALVE",
+    "Scratch",
     "controller_tick",
     "global_reference",
     "global_tool_position",
     "init_controller_state",
     "pack_controller",
+    "scratch",
     "weighted_pinv",
 ]
 
@@ -189,14 +192,14 @@ def weighted_pinv(jac: np.ndarray, winv: np.ndarray, out: np.ndarray) -> None:
 
 @kernel
 def _task_command(
-    y: np.ndarray, res: np.ndarray, mech: np.ndarray, cp: np.ndarray, cs: np.ndarray
+    y: np.ndarray, res: np.ndarray, mech: np.ndarray, cp: np.ndarray, cs: np.ndarray, sc: Scratch
 ) -> tuple[float, float]:
     """ẋ_cmd in {b} (task level), writing x_ref, x_ref − x̂ and ẋ_ref into ``cs``."""
     x_ref, y_ref, xd_ref, yd_ref = global_reference(
         cs[CS_TARGET], cs[CS_TARGET + 1], y[Y_H], y[Y_HD], y[Y_PHI], y[Y_PHID], cp[CP_E]
     )
-    x_hat, y_hat = tool_position_kernel(y[Y_Q : Y_Q + 3], mech)
-    xd_hat, yd_hat = tool_velocity_kernel(y[Y_Q : Y_Q + 3], y[Y_QD : Y_QD + 3], mech)
+    x_hat, y_hat = tool_position_kernel(sc.q, mech)
+    xd_hat, yd_hat = tool_velocity_kernel(sc.q, sc.qd, mech)
     cs[CS_XREF], cs[CS_XREF + 1] = x_ref, y_ref
     cs[CS_XERR], cs[CS_XERR + 1] = x_ref - x_hat, y_ref - y_hat
     cs[CS_XDREF], cs[CS_XDREF + 1] = xd_ref, yd_ref
@@ -211,18 +214,16 @@ def _task_command(
 def _joint_reference(
     vx: float,
     vy: float,
-    y: np.ndarray,
     res: np.ndarray,
     mech: np.ndarray,
     cp: np.ndarray,
     cs: np.ndarray,
-    jac: np.ndarray,
-    pinv: np.ndarray,
+    sc: Scratch,
 ) -> None:
     """q̇_ref of (13) into cs[CS_QDREF:]: weighted pseudo-inverse plus null-space motion."""
-    q = y[Y_Q : Y_Q + 3]
+    q, jac, pinv = sc.q, sc.jac, sc.pinv
     jacobian_kernel(q, mech, jac)
-    weighted_pinv(jac, cp[CP_WINV : CP_WINV + 3], pinv)
+    weighted_pinv(jac, sc.winv, pinv)
     on = cp[CP_JOINT_ON]
     k0 = cp[CP_K0]
     # q̇_0 = −k_0 ∂h/∂q (15); its projection (I − J_W† J) q̇_0 = q̇_0 − J_W† (J q̇_0)
@@ -267,6 +268,27 @@ def _actuator(
     return min(max(u, -1.0), 1.0)
 
 
+class Scratch(NamedTuple):
+    """Scratch arrays of :func:`controller_tick`, allocated once per compiled call (no view or
+    allocation per tick)."""
+
+    q: np.ndarray  # (3,) measured joints
+    qd: np.ndarray  # (3,) their rates
+    winv: np.ndarray  # (3,) W⁻¹'s diagonal
+    jac: np.ndarray  # (2, 3)
+    pinv: np.ndarray  # (3, 2)
+    lengths: np.ndarray  # (3,)
+    c: np.ndarray  # (3,) C_ii
+    u: np.ndarray  # (3,) the valve commands, out
+
+
+@kernel
+def scratch() -> Scratch:
+    """Fresh :class:`Scratch`."""
+    return Scratch(np.empty(3), np.empty(3), np.empty(3), np.empty((2, 3)), np.empty((3, 2)),
+                   np.empty(3), np.empty(3), np.empty(3))  # fmt: skip
+
+
 @tick
 def controller_tick(
     y: np.ndarray,
@@ -276,20 +298,20 @@ def controller_tick(
     cp: np.ndarray,
     cs: np.ndarray,
     dt: float,
-    jac: np.ndarray,
-    pinv: np.ndarray,
-    lengths: np.ndarray,
-    c: np.ndarray,
-    u: np.ndarray,
+    sc: Scratch,
 ) -> None:
-    """One tick: sensors ``y`` → valve commands ``u`` (3,) in [−1, 1]; updates ``cs``.
+    """One tick: sensors ``y`` → valve commands ``sc.u`` (3,) in [−1, 1]; updates ``cs``.
 
-    ``mech``, ``hyd``: the controller's nominal model; jac (2, 3), pinv (3, 2), lengths (3,),
-    c (3,): scratch arrays.
+    ``mech``, ``hyd``: the controller's nominal model; ``sc``: :func:`scratch` arrays.
     """
-    vx, vy = _task_command(y, res, mech, cp, cs)
-    _joint_reference(vx, vy, y, res, mech, cp, cs, jac, pinv)
-    cylinder_kernel(y[Y_Q : Y_Q + 3], mech, lengths, c)
-    u[0] = _actuator(0, c[0], y, res, hyd[0], cp, cs, dt)
-    u[1] = _actuator(1, c[1], y, res, hyd[1], cp, cs, dt)
-    u[2] = _actuator(2, c[2], y, res, hyd[2], cp, cs, dt)
+    for i in range(3):
+        sc.q[i] = y[Y_Q + i]
+        sc.qd[i] = y[Y_QD + i]
+        sc.winv[i] = cp[CP_WINV + i]
+    vx, vy = _task_command(y, res, mech, cp, cs, sc)
+    _joint_reference(vx, vy, res, mech, cp, cs, sc)
+    c = sc.c
+    cylinder_kernel(sc.q, mech, sc.lengths, c)
+    sc.u[0] = _actuator(0, c[0], y, res, hyd[0], cp, cs, dt)
+    sc.u[1] = _actuator(1, c[1], y, res, hyd[1], cp, cs, dt)
+    sc.u[2] = _actuator(2, c[2], y, res, hyd[2], cp, cs, dt)

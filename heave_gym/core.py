@@ -31,11 +31,11 @@ import numpy as np
 from numba import prange
 
 from heave_gym._jit import entry, entry_parallel, kernel, tick
-from heave_gym.controller import CS_TARGET, CS_U, controller_tick, global_tool_position
+from heave_gym.controller import CS_TARGET, CS_U, controller_tick, global_tool_position, scratch
 from heave_gym.dynamics import base_frame_acceleration, cylinder_kernel, mass_bias_felt
 from heave_gym.hydraulics import clamp_pressure, cylinder_rates, spool_rates
 from heave_gym.kinematics import MECH_E, MECH_L_CLOSED, tool_position_kernel
-from heave_gym.sensors import N_Y, measure
+from heave_gym.sensors import N_NOISE, N_Y, measure
 from heave_gym.waves import StreamArrays, member_table
 
 IQ, IQD, IPA, IPB, IS, ISD = 0, 3, 6, 9, 12, 15
@@ -347,25 +347,28 @@ class Loop(NamedTuple):
     y: np.ndarray
     pa: np.ndarray
     pb: np.ndarray
-    u: np.ndarray
-    jac: np.ndarray
-    pinv: np.ndarray
-    lengths: np.ndarray
-    c: np.ndarray
+    z: np.ndarray
 
 
 @tick
 def _log_tick(
-    x: np.ndarray, table: np.ndarray, k: int, cs: np.ndarray, mech: np.ndarray, out: np.ndarray
+    x: np.ndarray,
+    table: np.ndarray,
+    k: int,
+    cs: np.ndarray,
+    mech: np.ndarray,
+    q: np.ndarray,
+    log: np.ndarray,
 ) -> None:
-    """True global tool-point error X_T − X(t_{k+1}), the unclipped commands and q."""
+    """Row k of the log: the true global tool-point error X_T − X(t_{k+1}), the unclipped
+    commands and q (q: scratch)."""
     for i in range(3):
-        out[LOG_U + i] = cs[CS_U + i]
-        out[LOG_Q + i] = x[IQ + i]
-    xb, yb = tool_position_kernel(x[IQ : IQ + 3], mech)
+        log[k, LOG_U + i] = cs[CS_U + i]
+        log[k, LOG_Q + i] = q[i] = x[IQ + i]
+    xb, yb = tool_position_kernel(q, mech)
     gx, gy = global_tool_position(xb, yb, table[k + 1, 0], table[k + 1, 3], mech[MECH_E])
-    out[LOG_E] = cs[CS_TARGET] - gx
-    out[LOG_E + 1] = cs[CS_TARGET + 1] - gy
+    log[k, LOG_E] = cs[CS_TARGET] - gx
+    log[k, LOG_E + 1] = cs[CS_TARGET + 1] - gy
 
 
 @kernel
@@ -397,12 +400,12 @@ def _closed_loop_one(
     log: np.ndarray,
 ) -> None:
     ws = workspace()
-    lp = Loop(np.empty(N_Y), np.empty(3), np.empty(3), np.empty(3), np.empty((2, 3)),
-              np.empty((3, 2)), np.empty(3), np.empty(3))  # fmt: skip
+    lp = Loop(np.empty(N_Y), np.empty(3), np.empty(3), np.empty(N_NOISE))
+    sc = scratch()
     rows = (hyd[0], hyd[1], hyd[2])
     rows_c = (hyd_c[0], hyd_c[1], hyd_c[2])
-    q, qd, pa, pb, base = ws.q, ws.qd, lp.pa, lp.pb, ws.base  # bound once, not per tick
-    for k in range(z.shape[0]):
+    q, qd, pa, pb, base, zk, yk, u = ws.q, ws.qd, lp.pa, lp.pb, ws.base, lp.z, lp.y, sc.u
+    for k in range(z.shape[0]):  # copies, not views: no reference count in the tick loop
         for i in range(3):
             q[i] = x[IQ + i]
             qd[i] = x[IQD + i]
@@ -410,15 +413,16 @@ def _closed_loop_one(
             pb[i] = x[IPB + i]
         for j in range(6):
             base[j] = table[k, j]
-        measure(q, qd, pa, pb, base, z[k], sp, ss, lp.y)
-        controller_tick(lp.y, res, mech_c, rows_c, cp, cs, dt_ctrl, lp.jac, lp.pinv,
-                        lp.lengths, lp.c, lp.u)  # fmt: skip
-        rk4_tick(x, table, k, lp.u, mech, rows, dt_ctrl, n_sub, ws)
-        _log_tick(x, table, k, cs, mech, log[k])
+        for j in range(N_NOISE):
+            zk[j] = z[k, j]
+        measure(q, qd, pa, pb, base, zk, sp, ss, yk)
+        controller_tick(yk, res, mech_c, rows_c, cp, cs, dt_ctrl, sc)
+        rk4_tick(x, table, k, u, mech, rows, dt_ctrl, n_sub, ws)
+        _log_tick(x, table, k, cs, mech, q, log)
         if not finite(x):
             log[k + 1 :] = np.nan
             break
-    y[:] = lp.y
+    y[:] = yk
 
 
 @tick

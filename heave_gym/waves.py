@@ -270,16 +270,21 @@ def ramp_window(t: float, ramp_time: float) -> tuple[float, float, float]:
 
 
 @njit(cache=True)
-def _store(row: FloatArray, raw: tuple, window: tuple) -> None:
-    """row[:] = the windowed (h, ḣ, ḧ, φ, φ̇, φ̈) by the product rule."""
+def _windowed(raw: tuple, window: tuple) -> tuple[float, float, float, float, float, float]:
+    """The windowed (h, ḣ, ḧ, φ, φ̇, φ̈) by the product rule."""
     w, wd, wdd = window
     h, hd, hdd, p, pd, pdd = raw
-    row[0] = w * h
-    row[1] = w * hd + wd * h
-    row[2] = w * hdd + 2.0 * wd * hd + wdd * h
-    row[3] = w * p
-    row[4] = w * pd + wd * p
-    row[5] = w * pdd + 2.0 * wd * pd + wdd * p
+    return (w * h, w * hd + wd * h, w * hdd + 2.0 * wd * hd + wdd * h,
+            w * p, w * pd + wd * p, w * pdd + 2.0 * wd * pd + wdd * p)  # fmt: skip
+
+
+@njit(cache=True)
+def _store(out: FloatArray, b: int, j: int, raw: tuple, window: tuple) -> None:
+    """out[b, j, :] = the windowed (h, ḣ, ḧ, φ, φ̇, φ̈) (indexed, not a view: no reference
+    count, so parallel members do not contend for the array's)."""
+    v = _windowed(raw, window)
+    out[b, j, 0], out[b, j, 1], out[b, j, 2] = v[0], v[1], v[2]
+    out[b, j, 3], out[b, j, 4], out[b, j, 5] = v[3], v[4], v[5]
 
 
 @njit(cache=True)
@@ -309,7 +314,9 @@ def _series_at(
             p += fp[0] * x + fp[1] * y
             pd += fp[2] * x + fp[3] * y
             pdd += fp[4] * x + fp[5] * y
-        _store(out[m], (h, hd, hdd, p, pd, pdd), ramp_window(t[m], ramp_time))
+        v = _windowed((h, hd, hdd, p, pd, pdd), ramp_window(t[m], ramp_time))
+        for c in range(6):
+            out[m, c] = v[c]
 
 
 @njit(cache=True)
@@ -317,12 +324,16 @@ def _window_rows(t: FloatArray, raw: FloatArray, ramp_time: float, out: FloatArr
     """out[m] = raw[m] (unwindowed h..φ̈ at t[m]) times the ramp window, product rule."""
     for m in range(t.size):
         r = raw[m]
-        _store(out[m], (r[0], r[1], r[2], r[3], r[4], r[5]), ramp_window(t[m], ramp_time))
+        v = _windowed((r[0], r[1], r[2], r[3], r[4], r[5]), ramp_window(t[m], ramp_time))
+        for c in range(6):
+            out[m, c] = v[c]
 
 
 @njit(cache=True, inline="always")  # numba-level inlining lets LLVM vectorise the rows
 def _add_block(
     work: FloatArray,
+    b: int,
+    k: int,
     phasor: complex,
     pow_re: FloatArray,
     pow_im: FloatArray,
@@ -330,17 +341,17 @@ def _add_block(
     fp: tuple,
     m: int,
 ) -> None:
-    """work[:, j] += one component's six linear forms of phasor · e^{iω j dt}, j < m."""
+    """work[b, :, j] += component k's six linear forms of phasor · e^{iω j dt}, j < m."""
     x0, y0 = phasor.real, phasor.imag
     for j in range(m):  # independent rows: vectorises, no reduction across components
-        x = x0 * pow_re[j] - y0 * pow_im[j]
-        y = x0 * pow_im[j] + y0 * pow_re[j]
-        work[0, j] += fh[0] * x + fh[1] * y
-        work[1, j] += fh[2] * x + fh[3] * y
-        work[2, j] += fh[4] * x + fh[5] * y
-        work[3, j] += fp[0] * x + fp[1] * y
-        work[4, j] += fp[2] * x + fp[3] * y
-        work[5, j] += fp[4] * x + fp[5] * y
+        x = x0 * pow_re[b, k, j] - y0 * pow_im[b, k, j]
+        y = x0 * pow_im[b, k, j] + y0 * pow_re[b, k, j]
+        work[b, 0, j] += fh[0] * x + fh[1] * y
+        work[b, 1, j] += fh[2] * x + fh[3] * y
+        work[b, 2, j] += fh[4] * x + fh[5] * y
+        work[b, 3, j] += fp[0] * x + fp[1] * y
+        work[b, 4, j] += fp[2] * x + fp[3] * y
+        work[b, 5, j] += fp[4] * x + fp[5] * y
 
 
 @njit(cache=True)
@@ -380,24 +391,48 @@ def base_table(
     same bits in any process (chunking the same ticks differently changes the last bits only).
     Accuracy: one complex rounding per block, ~1e-13 relative after an hour at 1 kHz.
     """
-    n_batch, n_comp = phasor.shape
+    for b in range(phasor.shape[0]):
+        _member_rows(phasor, pow_re, pow_im, c_heave, c_pitch, omega, ramp_time, t_start, tick,
+                     dt, n, out, work, b)  # fmt: skip
+
+
+@njit(cache=True)
+def _member_rows(
+    phasor: ComplexArray,
+    pow_re: FloatArray,
+    pow_im: FloatArray,
+    c_heave: ComplexArray,
+    c_pitch: ComplexArray,
+    omega: FloatArray,
+    ramp_time: FloatArray,
+    t_start: FloatArray,
+    tick: NDArray[np.int64],
+    dt: float,
+    n: int,
+    out: FloatArray,
+    work: FloatArray,
+    b: int,
+) -> None:
+    """:func:`base_table`'s rows of member ``b``, by index (no array views)."""
+    n_comp = phasor.shape[1]
     block = pow_re.shape[2] - 1
-    for b in range(n_batch):
-        for j0 in range(0, n + 1, block):
-            m = min(block, n + 1 - j0)
-            step = block if j0 + block <= n else m - 1  # the last block ends on tick n
-            acc = work[b]
-            acc[:, :m] = 0.0
-            for k in range(n_comp):
-                w = omega[b, k]
-                fh, fp = _forms(w, c_heave[b, k]), _forms(w, c_pitch[b, k])
-                _add_block(acc, phasor[b, k], pow_re[b, k], pow_im[b, k], fh, fp, m)
-                phasor[b, k] *= complex(pow_re[b, k, step], pow_im[b, k, step])
+    for j0 in range(0, n + 1, block):
+        m = min(block, n + 1 - j0)
+        step = block if j0 + block <= n else m - 1  # the last block ends on tick n
+        for r in range(6):
             for j in range(m):
-                t = t_start[b] + (tick[b] + j0 + j) * dt
-                raw = (acc[0, j], acc[1, j], acc[2, j], acc[3, j], acc[4, j], acc[5, j])
-                _store(out[b, j0 + j], raw, ramp_window(t, ramp_time[b]))
-        tick[b] += n
+                work[b, r, j] = 0.0
+        for k in range(n_comp):
+            w = omega[b, k]
+            fh, fp = _forms(w, c_heave[b, k]), _forms(w, c_pitch[b, k])
+            _add_block(work, b, k, phasor[b, k], pow_re, pow_im, fh, fp, m)
+            phasor[b, k] *= complex(pow_re[b, k, step], pow_im[b, k, step])
+        for j in range(m):
+            t = t_start[b] + (tick[b] + j0 + j) * dt
+            raw = (work[b, 0, j], work[b, 1, j], work[b, 2, j], work[b, 3, j], work[b, 4, j],
+                   work[b, 5, j])  # fmt: skip
+            _store(out, b, j0 + j, raw, ramp_window(t, ramp_time[b]))
+    tick[b] += n
 
 
 StreamArrays = tuple  # BaseMotionStream.arrays: base_table's arguments but n, out
@@ -405,13 +440,12 @@ StreamArrays = tuple  # BaseMotionStream.arrays: base_table's arguments but n, o
 
 @njit(cache=True)
 def member_table(arrays: StreamArrays, b: int, n: int, out: FloatArray) -> None:
-    """:func:`base_table` for member ``b`` alone into ``out[b]`` (out: N, >= n+1, 6); ``arrays`` is
-    :attr:`BaseMotionStream.arrays`. Touches only member b's rows: members may run in
-    parallel, and the numbers are those of the batched call."""
+    """:func:`base_table` for member ``b`` alone into ``out[b]`` (out: N, >= n+1, 6);
+    ``arrays`` is :attr:`BaseMotionStream.arrays`. Touches only member b's rows, by index:
+    members may run in parallel, and the numbers are those of the batched call."""
     phasor, pow_re, pow_im, c_heave, c_pitch, omega, ramp_time, t_start, tick, dt, work = arrays
-    base_table(phasor[b : b + 1], pow_re[b : b + 1], pow_im[b : b + 1], c_heave[b : b + 1],
-               c_pitch[b : b + 1], omega[b : b + 1], ramp_time[b : b + 1], t_start[b : b + 1],
-               tick[b : b + 1], dt, n, out[b : b + 1], work[b : b + 1])  # fmt: skip
+    _member_rows(phasor, pow_re, pow_im, c_heave, c_pitch, omega, ramp_time, t_start, tick, dt,
+                 n, out, work, b)  # fmt: skip
 
 
 # ---------------------------------------------------------------------------------------------

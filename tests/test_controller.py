@@ -123,11 +123,11 @@ def test_weighted_pinv_minimises_the_weighted_norm() -> None:
 
 
 def joint_reference(q: np.ndarray, v: tuple[float, float], cp: np.ndarray) -> np.ndarray:
-    y = np.zeros(16)
-    y[:3] = q
+    sc = ctl.scratch()
+    sc.q[:] = q
+    sc.winv[:] = cp[ctl.CP_WINV : ctl.CP_WINV + 3]
     cs = np.zeros(ctl.N_CS)
-    ctl._joint_reference(v[0], v[1], y, np.zeros(ctl.N_RES), MAN.mech, cp, cs,
-                         np.empty((2, 3)), np.empty((3, 2)))  # fmt: skip
+    ctl._joint_reference(v[0], v[1], np.zeros(ctl.N_RES), MAN.mech, cp, cs, sc)
     return cs[ctl.CS_QDREF : ctl.CS_QDREF + 3]
 
 
