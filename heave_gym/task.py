@@ -108,7 +108,10 @@ class Task:
         want = (self.size,) if n_envs is None else (n_envs, self.size)
         if a.shape != want:
             raise ValueError(f"action: expected shape {want} ({self.mode} mode), got {a.shape}")
-        if all(-1.0 <= v <= 1.0 for v in a.flat):  # the common case, and false for NaN
+        in_range = (  # the common case; false for NaN
+            all(-1.0 <= v <= 1.0 for v in a.flat) if a.size <= 8 else bool((np.abs(a) <= 1.0).all())
+        )
+        if in_range:
             return a
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action: non-finite values {a.tolist()}")
