@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import heave_gym
-from heave_gym import core
+from heave_gym import core, simulation
 from heave_gym.controller import (
     ABLATIONS,
     CP_VALVE_ON,
@@ -219,6 +219,29 @@ def test_reset_seed_reproduces_the_episode() -> None:
     c = rollout(env, actions, seed=6)
     np.testing.assert_array_equal(a["obs"], b["obs"])
     assert not np.array_equal(a["obs"], c["obs"])
+
+
+@pytest.mark.parametrize("block", [1, 45])
+def test_sensor_noise_does_not_depend_on_how_far_ahead_it_is_drawn(
+    block: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The simulation draws sensor noise NOISE_BLOCK ticks ahead; a block of 1 (drawn call by
+    call, growing to each call's length) and one of 45 (topped up with a remainder kept) give
+    the default's numbers bit for bit, over calls of several lengths and a reset."""
+    lengths = [20, 7, 33, 20, 50, 1, 20]
+
+    def logs() -> np.ndarray:
+        sim = Simulation(heave_gym.load_config(), 2)
+        start_episode(sim, 0, 3)
+        start_episode(sim, 1, 4)
+        out = [sim.run(n) for n in lengths]
+        start_episode(sim, 1, 5)
+        out += [sim.run(n) for n in lengths]
+        return np.concatenate(out, axis=1)
+
+    default = logs()
+    monkeypatch.setattr(simulation, "NOISE_BLOCK", block)
+    np.testing.assert_array_equal(logs(), default)
 
 
 def test_seeded_episode_is_identical_in_a_fresh_process() -> None:

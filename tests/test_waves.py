@@ -226,6 +226,24 @@ def test_kernel_matches_direct_summation_60s_batched():
         assert err.max() < 1e-10, (i, err)
 
 
+def test_member_table_gives_the_batched_numbers():
+    """A compiled step advances each member alone (member_table, in parallel): the same bits
+    as the batched call, and the other members untouched."""
+    members = [sea(seed=s) for s in (21, 22, 23)]
+    batched = W.BaseMotionStream(members, 1e-3)
+    alone = W.BaseMotionStream(members, 1e-3)
+    for n in (20, 20, 37, 1, 20):
+        want = batched.next(n)
+        got = np.full_like(want, np.nan)
+        for b in (2, 0, 1):
+            before = got.copy()
+            W.member_table(alone.arrays, b, n, got)
+            others = [i for i in range(3) if i != b]
+            np.testing.assert_array_equal(got[others], before[others])
+        np.testing.assert_array_equal(got, want)
+        np.testing.assert_array_equal(alone.tick, batched.tick)
+
+
 def test_table_continues_and_to_arrays_round_trip():
     motion = sea(seed=2)
     arrays = motion.to_arrays()
