@@ -6,9 +6,10 @@ Prints steps per second and real-time factor (simulated s per wall s) of
 ``gym.make("HeaveComp-v0")`` stepped with zero action, of the vectorized env
 (``gym.make_vec(..., vectorization_mode="vector_entry_point")``) at N = 16 and 64 (aggregate
 over the batch), and of ``gym.make("Reacher-v5")`` with zero action as the reference, then the
-ratios the project's goals are stated in. Medians over repeats, interleaved so that machine
-load hits every candidate alike. Needs the ``bench`` extra (``pip install -e ".[bench]"``)
-for MuJoCo; without it the Reacher rows are skipped.
+ratios the project's goals are stated in: of the medians over repeats, and the median of the
+per-repeat ratios (the repeats interleave the candidates, so each pair is timed within the
+same few hundred milliseconds and machine load hits both alike). Needs the ``bench`` extra
+(``pip install -e ".[bench]"``) for MuJoCo; without it the Reacher rows are skipped.
 """
 
 from __future__ import annotations
@@ -60,7 +61,7 @@ def candidates() -> dict[str, tuple[gym.Env | gym.vector.VectorEnv, int, float]]
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--steps", type=int, default=2000, help="steps per timing (single env)")
-    parser.add_argument("--repeats", type=int, default=5, help="interleaved repeats")
+    parser.add_argument("--repeats", type=int, default=9, help="interleaved repeats")
     args = parser.parse_args()
     print(f"{os.cpu_count()} CPUs, numba {numba.__version__} with {numba.get_num_threads()} "
           f"threads, load {os.getloadavg()[0]:.2f}")  # fmt: skip
@@ -81,13 +82,18 @@ def main() -> None:
         per_step = float(np.median(times[name]))
         rtf[name] = n * dt / per_step
         print(f"{name:32s} {1e6 * per_step:9.1f} {n / per_step:12.0f} {rtf[name]:9.1f}")
-    single = rtf["HeaveComp-v0 (gym.make)"]
-    print("\nratios (goals: single >= 0.5 x Reacher-v5; vector N = 64 >= 1.7 x single)")
-    if "Reacher-v5 (MuJoCo)" in rtf:
-        print(f"  single / Reacher-v5       {single / rtf['Reacher-v5 (MuJoCo)']:.2f}")
+    print("\nratios of real-time factors (goals: single >= 0.5 x Reacher-v5; vector N = 64 >= "
+          "1.7 x single):\nof the medians, and the median of each repeat's ratio (paired: both "
+          "timed within the same few hundred ms)")  # fmt: skip
+    single = "HeaveComp-v0 (gym.make)"
+    pairs = [(single, "Reacher-v5 (MuJoCo)", "single / Reacher-v5")]
     for n in (16, 64):
-        ratio = rtf[f"HeaveComp-v0 vector, N = {n}"] / single
-        print(f"  vector N = {n:2d} / single    {ratio:.2f}")
+        pairs.append((f"HeaveComp-v0 vector, N = {n}", single, f"vector N = {n:2d} / single"))
+    for a, b, label in pairs:
+        if a in rtf and b in rtf:
+            paired = [(envs[a][1] * envs[a][2] / ta) / (envs[b][1] * envs[b][2] / tb)
+                      for ta, tb in zip(times[a], times[b], strict=True)]  # fmt: skip
+            print(f"  {label:24s} {rtf[a] / rtf[b]:5.2f}   paired {np.median(paired):5.2f}")
     for env, _, _ in envs.values():
         env.close()
 
