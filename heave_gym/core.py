@@ -132,7 +132,6 @@ class Workspace(NamedTuple):
     xt: np.ndarray
     base: np.ndarray
     base_mid: np.ndarray
-    base_end: np.ndarray
     q: np.ndarray
     qd: np.ndarray
     mass: np.ndarray
@@ -147,10 +146,9 @@ class Workspace(NamedTuple):
 def workspace() -> Workspace:
     """Fresh :class:`Workspace`."""
     return Workspace(
-        np.empty(NX), np.empty(NX), np.empty(NX), np.empty(NX), np.empty(NX),
-        np.empty(6), np.empty(6), np.empty(6),
-        np.empty(3), np.empty(3), np.empty((3, 3)), np.empty(3), np.empty(3), np.empty(3),
-        np.empty(3), np.empty(3),
+        np.empty(NX), np.empty(NX), np.empty(NX), np.empty(NX), np.empty(NX), np.empty(6),
+        np.empty(6), np.empty(3), np.empty(3), np.empty((3, 3)), np.empty(3), np.empty(3),
+        np.empty(3), np.empty(3), np.empty(3),
     )  # fmt: skip
 
 
@@ -254,16 +252,13 @@ def rk4_tick(
     previous one ended; stages 2 and 3 share the midpoint), with its felt acceleration.
     """
     k1, k2, k3, k4, xt = ws.k1, ws.k2, ws.k3, ws.k4, ws.xt
-    b0, bm, b1 = ws.base, ws.base_mid, ws.base_end
+    b, bm = ws.base, ws.base_mid  # b: the current step's start, then its end
     h = dt_ctrl / n_sub
-    base_at(table, k, 0.0, dt_ctrl, b1)
-    f1 = base_frame_acceleration(b1, mech)
+    base_at(table, k, 0.0, dt_ctrl, b)
+    fb = base_frame_acceleration(b, mech)
     for j in range(n_sub):
-        for i in range(6):
-            b0[i] = b1[i]
-        f0 = f1
         s0 = j / n_sub
-        plant_rhs(x, b0, f0, u, mech, hyd, ws, k1)
+        plant_rhs(x, b, fb, u, mech, hyd, ws, k1)
         for i in range(NX):
             xt[i] = x[i] + 0.5 * h * k1[i]
         base_at(table, k, s0 + 0.5 / n_sub, dt_ctrl, bm)
@@ -274,9 +269,9 @@ def rk4_tick(
         plant_rhs(xt, bm, fm, u, mech, hyd, ws, k3)
         for i in range(NX):
             xt[i] = x[i] + h * k3[i]
-        base_at(table, k, (j + 1.0) / n_sub, dt_ctrl, b1)
-        f1 = base_frame_acceleration(b1, mech)
-        plant_rhs(xt, b1, f1, u, mech, hyd, ws, k4)
+        base_at(table, k, (j + 1.0) / n_sub, dt_ctrl, b)
+        fb = base_frame_acceleration(b, mech)
+        plant_rhs(xt, b, fb, u, mech, hyd, ws, k4)
         for i in range(NX):
             x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         guard_pressures(x, hyd)
