@@ -391,29 +391,20 @@ def base_table(
     same bits in any process (chunking the same ticks differently changes the last bits only).
     Accuracy: one complex rounding per block, ~1e-13 relative after an hour at 1 kHz.
     """
+    arrays = (phasor, pow_re, pow_im, c_heave, c_pitch, omega, ramp_time, t_start, tick, dt, work)
     for b in range(phasor.shape[0]):
-        _member_rows(phasor, pow_re, pow_im, c_heave, c_pitch, omega, ramp_time, t_start, tick,
-                     dt, n, out, work, b)  # fmt: skip
+        member_table(arrays, b, n, out)
+
+
+StreamArrays = tuple  # BaseMotionStream.arrays: base_table's arguments but n, out
 
 
 @njit(cache=True)
-def _member_rows(
-    phasor: ComplexArray,
-    pow_re: FloatArray,
-    pow_im: FloatArray,
-    c_heave: ComplexArray,
-    c_pitch: ComplexArray,
-    omega: FloatArray,
-    ramp_time: FloatArray,
-    t_start: FloatArray,
-    tick: NDArray[np.int64],
-    dt: float,
-    n: int,
-    out: FloatArray,
-    work: FloatArray,
-    b: int,
-) -> None:
-    """:func:`base_table`'s rows of member ``b``, by index (no array views)."""
+def member_table(arrays: StreamArrays, b: int, n: int, out: FloatArray) -> None:
+    """:func:`base_table` for member ``b`` alone into ``out[b]`` (out: N, >= n+1, 6);
+    ``arrays`` is :attr:`BaseMotionStream.arrays`. Touches only member b's rows, by index
+    (no array views): members may run in parallel, and the numbers are the batched call's."""
+    phasor, pow_re, pow_im, c_heave, c_pitch, omega, ramp_time, t_start, tick, dt, work = arrays
     n_comp = phasor.shape[1]
     block = pow_re.shape[2] - 1
     for j0 in range(0, n + 1, block):
@@ -433,19 +424,6 @@ def _member_rows(
                    work[b, 5, j])  # fmt: skip
             _store(out, b, j0 + j, raw, ramp_window(t, ramp_time[b]))
     tick[b] += n
-
-
-StreamArrays = tuple  # BaseMotionStream.arrays: base_table's arguments but n, out
-
-
-@njit(cache=True)
-def member_table(arrays: StreamArrays, b: int, n: int, out: FloatArray) -> None:
-    """:func:`base_table` for member ``b`` alone into ``out[b]`` (out: N, >= n+1, 6);
-    ``arrays`` is :attr:`BaseMotionStream.arrays`. Touches only member b's rows, by index:
-    members may run in parallel, and the numbers are those of the batched call."""
-    phasor, pow_re, pow_im, c_heave, c_pitch, omega, ramp_time, t_start, tick, dt, work = arrays
-    _member_rows(phasor, pow_re, pow_im, c_heave, c_pitch, omega, ramp_time, t_start, tick, dt,
-                 n, out, work, b)  # fmt: skip
 
 
 # ---------------------------------------------------------------------------------------------
