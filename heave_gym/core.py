@@ -25,6 +25,7 @@ interpolation of (value, rate, acceleration) at both ends, which is exact to O((
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -32,7 +33,7 @@ from numba import prange
 
 from heave_gym._jit import entry, entry_parallel, kernel, tick
 from heave_gym.controller import CS_TARGET, CS_U, controller_tick, global_tool_position, scratch
-from heave_gym.dynamics import base_frame_acceleration, cylinder_kernel, mass_bias_felt
+from heave_gym.dynamics import base_frame_acceleration, cylinder_geometry, mass_bias_terms
 from heave_gym.hydraulics import clamp_pressure, cylinder_rates, spool_rates
 from heave_gym.kinematics import MECH_E, MECH_L_CLOSED, tool_position_kernel
 from heave_gym.sensors import N_NOISE, N_Y, measure
@@ -102,21 +103,32 @@ def base_at(table: np.ndarray, k: int, s: float, dt_ctrl: float, out: np.ndarray
 
 
 @kernel
-def solve3(m: np.ndarray, r: np.ndarray, out: np.ndarray) -> None:
-    """Solve the 3x3 system ``m out = r`` by the adjugate (M is SPD, well conditioned)."""
-    c00 = m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1]
-    c01 = m[1, 2] * m[2, 0] - m[1, 0] * m[2, 2]
-    c02 = m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]
-    c10 = m[0, 2] * m[2, 1] - m[0, 1] * m[2, 2]
-    c11 = m[0, 0] * m[2, 2] - m[0, 2] * m[2, 0]
-    c12 = m[0, 1] * m[2, 0] - m[0, 0] * m[2, 1]
-    c20 = m[0, 1] * m[1, 2] - m[0, 2] * m[1, 1]
-    c21 = m[0, 2] * m[1, 0] - m[0, 0] * m[1, 2]
-    c22 = m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]
-    inv_det = 1.0 / (m[0, 0] * c00 + m[0, 1] * c01 + m[0, 2] * c02)
-    out[0] = (c00 * r[0] + c10 * r[1] + c20 * r[2]) * inv_det
-    out[1] = (c01 * r[0] + c11 * r[1] + c21 * r[2]) * inv_det
-    out[2] = (c02 * r[0] + c12 * r[1] + c22 * r[2]) * inv_det
+def solve_sym3(
+    m00: float,
+    m01: float,
+    m02: float,
+    m11: float,
+    m12: float,
+    m22: float,
+    r0: float,
+    r1: float,
+    r2: float,
+) -> tuple[float, float, float]:
+    """Solve M x = r for a symmetric 3x3 M (upper triangle given) by the adjugate; M is SPD
+    and well conditioned here. (Symmetry makes the adjugate symmetric, exactly in floating
+    point too: a·b = b·a.)"""
+    c00 = m11 * m22 - m12 * m12
+    c01 = m12 * m02 - m01 * m22
+    c02 = m01 * m12 - m11 * m02
+    c11 = m00 * m22 - m02 * m02
+    c12 = m01 * m02 - m00 * m12
+    c22 = m00 * m11 - m01 * m01
+    inv_det = 1.0 / (m00 * c00 + m01 * c01 + m02 * c02)
+    return (
+        (c00 * r0 + c01 * r1 + c02 * r2) * inv_det,
+        (c01 * r0 + c11 * r1 + c12 * r2) * inv_det,
+        (c02 * r0 + c12 * r1 + c22 * r2) * inv_det,
+    )
 
 
 class Workspace(NamedTuple):
@@ -134,12 +146,6 @@ class Workspace(NamedTuple):
     base_mid: np.ndarray
     q: np.ndarray
     qd: np.ndarray
-    mass: np.ndarray
-    bias: np.ndarray
-    length: np.ndarray
-    c: np.ndarray
-    tau: np.ndarray
-    qdd: np.ndarray
 
 
 @kernel
@@ -147,31 +153,20 @@ def workspace() -> Workspace:
     """Fresh :class:`Workspace`."""
     return Workspace(
         np.empty(NX), np.empty(NX), np.empty(NX), np.empty(NX), np.empty(NX), np.empty(6),
-        np.empty(6), np.empty(3), np.empty(3), np.empty((3, 3)), np.empty(3), np.empty(3),
-        np.empty(3), np.empty(3), np.empty(3),
+        np.empty(6), np.empty(3), np.empty(3),
     )  # fmt: skip
 
 
 @kernel
 def _cylinder(
-    i: int,
-    x: np.ndarray,
-    u: float,
-    mech: np.ndarray,
-    row: np.ndarray,
-    ws: Workspace,
-    dx: np.ndarray,
-) -> None:
-    """Rates of cylinder ``i``'s chambers and spool, and its joint torque into ``ws.tau``."""
-    xp = ws.length[i] - mech[MECH_L_CLOSED + i]
-    xpd = ws.c[i] * x[IQD + i]
+    i: int, x: np.ndarray, u: float, length: float, lever: float, mech: np.ndarray, row: np.ndarray
+) -> tuple[float, float, float, float, float]:
+    """Cylinder ``i`` of length l_i and lever C_ii: (ṗ_A, ṗ_B, joint torque C_ii F, ṡ, s̈)."""
+    xp = length - mech[MECH_L_CLOSED + i]
+    xpd = lever * x[IQD + i]
     dpa, dpb, force = cylinder_rates(xp, xpd, x[IPA + i], x[IPB + i], x[IS + i], row)
-    dx[IPA + i] = dpa
-    dx[IPB + i] = dpb
-    ws.tau[i] = ws.c[i] * force
     ds, dsd = spool_rates(x[IS + i], x[ISD + i], u, row)
-    dx[IS + i] = ds
-    dx[ISD + i] = dsd
+    return dpa, dpb, lever * force, ds, dsd
 
 
 @kernel
@@ -182,29 +177,34 @@ def plant_rhs(
     u: np.ndarray,
     mech: np.ndarray,
     hyd: tuple[np.ndarray, np.ndarray, np.ndarray],
-    ws: Workspace,
     dx: np.ndarray,
 ) -> None:
     """Time derivative ``dx`` of the plant state ``x`` for valve commands ``u[3]``.
 
     Joint torques τ = C(q)ᵀ F (18) from the piston forces, then M(q) q̈ = τ − b(q, q̇, base).
     ``felt`` is :func:`heave_gym.dynamics.base_frame_acceleration` of ``base``; ``hyd`` holds
-    the three cylinders' parameter rows.
+    the three cylinders' parameter rows. Scalars throughout (no scratch array between the
+    parts: nothing for the compiler to reload), ``dx`` written once at the end.
     """
-    for i in range(3):
-        ws.q[i] = x[IQ + i]
-        ws.qd[i] = x[IQD + i]
-    cylinder_kernel(ws.q, mech, ws.length, ws.c)
-    _cylinder(0, x, u[0], mech, hyd[0], ws, dx)
-    _cylinder(1, x, u[1], mech, hyd[1], ws, dx)
-    _cylinder(2, x, u[2], mech, hyd[2], ws, dx)
-    mass_bias_felt(ws.q, ws.qd, base, felt, mech, ws.mass, ws.bias)
-    for i in range(3):
-        ws.tau[i] -= ws.bias[i]
-    solve3(ws.mass, ws.tau, ws.qdd)
-    for i in range(3):
-        dx[IQ + i] = x[IQD + i]
-        dx[IQD + i] = ws.qdd[i]
+    q1, q2, q3 = x[IQ], x[IQ + 1], x[IQ + 2]
+    c1, s1 = math.cos(q1), math.sin(q1)
+    c2, s2 = math.cos(q2), math.sin(q2)
+    c12, s12 = math.cos(q1 - q2), math.sin(q1 - q2)
+    l1, l2, l3, k1, k2, k3 = cylinder_geometry(c1, s1, c2, s2, q3, mech)
+    a1, b1, t1, d1, e1 = _cylinder(0, x, u[0], l1, k1, mech, hyd[0])
+    a2, b2, t2, d2, e2 = _cylinder(1, x, u[1], l2, k2, mech, hyd[1])
+    a3, b3, t3, d3, e3 = _cylinder(2, x, u[2], l3, k3, mech, hyd[2])
+    qd1, qd2, qd3 = x[IQD], x[IQD + 1], x[IQD + 2]
+    m11, m12, m13, m22, m33, f1, f2, f3 = mass_bias_terms(
+        c1, s1, c12, s12, q3, qd1, qd2, qd3, base, felt, mech
+    )
+    qdd1, qdd2, qdd3 = solve_sym3(m11, m12, m13, m22, 0.0, m33, t1 - f1, t2 - f2, t3 - f3)
+    dx[IQ], dx[IQ + 1], dx[IQ + 2] = qd1, qd2, qd3
+    dx[IQD], dx[IQD + 1], dx[IQD + 2] = qdd1, qdd2, qdd3
+    dx[IPA], dx[IPA + 1], dx[IPA + 2] = a1, a2, a3
+    dx[IPB], dx[IPB + 1], dx[IPB + 2] = b1, b2, b3
+    dx[IS], dx[IS + 1], dx[IS + 2] = d1, d2, d3
+    dx[ISD], dx[ISD + 1], dx[ISD + 2] = e1, e2, e3
 
 
 def rhs(
@@ -220,7 +220,6 @@ def rhs(
         np.asarray(u, dtype=np.float64),
         mech,
         (hyd[0], hyd[1], hyd[2]),
-        workspace(),
         dx,
     )
     return dx
@@ -258,20 +257,20 @@ def rk4_tick(
     fb = base_frame_acceleration(b, mech)
     for j in range(n_sub):
         s0 = j / n_sub
-        plant_rhs(x, b, fb, u, mech, hyd, ws, k1)
+        plant_rhs(x, b, fb, u, mech, hyd, k1)
         for i in range(NX):
             xt[i] = x[i] + 0.5 * h * k1[i]
         base_at(table, k, s0 + 0.5 / n_sub, dt_ctrl, bm)
         fm = base_frame_acceleration(bm, mech)
-        plant_rhs(xt, bm, fm, u, mech, hyd, ws, k2)
+        plant_rhs(xt, bm, fm, u, mech, hyd, k2)
         for i in range(NX):
             xt[i] = x[i] + 0.5 * h * k2[i]
-        plant_rhs(xt, bm, fm, u, mech, hyd, ws, k3)
+        plant_rhs(xt, bm, fm, u, mech, hyd, k3)
         for i in range(NX):
             xt[i] = x[i] + h * k3[i]
         base_at(table, k, (j + 1.0) / n_sub, dt_ctrl, b)
         fb = base_frame_acceleration(b, mech)
-        plant_rhs(xt, b, fb, u, mech, hyd, ws, k4)
+        plant_rhs(xt, b, fb, u, mech, hyd, k4)
         for i in range(NX):
             x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         guard_pressures(x, hyd)

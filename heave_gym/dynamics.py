@@ -104,10 +104,11 @@ __all__ = [
     "BASE_SIZE",
     "Manipulator",
     "base_frame_acceleration",
+    "cylinder_geometry",
     "cylinder_kernel",
     "kinetic_energy_kernel",
-    "mass_bias_felt",
     "mass_bias_kernel",
+    "mass_bias_terms",
     "mass_matrix_kernel",
     "potential_energy_kernel",
 ]
@@ -214,41 +215,52 @@ def mass_bias_kernel(
     DESIGN.md's M q̈ + b = τ with the base terms of (31)-(33); closed form in the module
     docstring.
     """
-    mass_bias_felt(q, qd, base, base_frame_acceleration(base, mech), mech, mm, b)
+    c1, s1, c12, s12, _, _ = _angles(q)
+    felt = base_frame_acceleration(base, mech)
+    m11, m12, m13, m22, m33, b[0], b[1], b[2] = mass_bias_terms(
+        c1, s1, c12, s12, q[2], qd[0], qd[1], qd[2], base, felt, mech
+    )
+    _write_mass(m11, m12, m13, m22, m33, mm)
+
+
+MassBias = tuple[float, float, float, float, float, float, float, float]
 
 
 @kernel
-def mass_bias_felt(
-    q: np.ndarray,
-    qd: np.ndarray,
+def mass_bias_terms(
+    c1: float,
+    s1: float,
+    c12: float,
+    s12: float,
+    q3: float,
+    qd1: float,
+    qd2: float,
+    qd3: float,
     base: np.ndarray,
     felt: tuple[float, float],
     mech: np.ndarray,
-    mm: np.ndarray,
-    b: np.ndarray,
-) -> None:
-    """:func:`mass_bias_kernel` with ``felt`` = :func:`base_frame_acceleration` of ``base``."""
+) -> MassBias:
+    """(M11, M12, M13, M22, M33, b1, b2, b3) of :func:`mass_bias_kernel` from cos, sin of q1
+    and of q1 − q2, with ``felt`` = :func:`base_frame_acceleration` of ``base``. Scalars in and
+    out: the integrator's right-hand side keeps them in registers."""
     l1 = mech[MECH_L1]
     c_in = mech[MECH_C_INNER]
-    c1, s1, c12, s12, cq2, sq2 = _angles(q)
-    m11, m12, m13, m22, m33 = _mass_entries(cq2, sq2, q[2], mech)
-    _write_mass(m11, m12, m13, m22, m33, mm)
-
+    cq2, sq2 = c1 * c12 + s1 * s12, s1 * c12 - c1 * s12
+    m11, m12, m13, m22, m33 = _mass_entries(cq2, sq2, q3, mech)
     gbx, gby = felt
     phidd = base[BASE_PHIDD]
-    w1 = base[BASE_PHID] + qd[0]
-    w2 = w1 - qd[1]
-    m_sum, m_r, m_rr, m_k, m_kr, i_sum = _outer_sums(q[2], mech)
+    w1 = base[BASE_PHID] + qd1
+    w2 = w1 - qd2
+    m_sum, m_r, m_rr, m_k, m_kr, i_sum = _outer_sums(q3, mech)
     au = -l1 * w1 * w1 * cq2 - l1 * phidd * sq2 + c12 * gbx + s12 * gby
     an = -l1 * w1 * w1 * sq2 + l1 * phidd * cq2 - s12 * gbx + c12 * gby
     sum_wu = m_sum * au - m_r * w2 * w2
-    sum_wn = m_sum * an + m_r * phidd + 2.0 * w2 * m_k * qd[2]
-    sum_rwn = m_r * an + m_rr * phidd + 2.0 * w2 * m_kr * qd[2]
+    sum_wn = m_sum * an + m_r * phidd + 2.0 * w2 * m_k * qd3
+    sum_rwn = m_r * an + m_rr * phidd + 2.0 * w2 * m_kr * qd3
     inner = mech[MECH_M_INNER] * c_in * (c_in * phidd - s1 * gbx + c1 * gby)
     inner += mech[MECH_I_INNER] * phidd
-    b[0] = inner + l1 * (cq2 * sum_wn - sq2 * sum_wu) + sum_rwn + i_sum * phidd
-    b[1] = -sum_rwn - i_sum * phidd
-    b[2] = m_k * au - m_kr * w2 * w2
+    b1 = inner + l1 * (cq2 * sum_wn - sq2 * sum_wu) + sum_rwn + i_sum * phidd
+    return m11, m12, m13, m22, m33, b1, -sum_rwn - i_sum * phidd, m_k * au - m_kr * w2 * w2
 
 
 @kernel
@@ -271,30 +283,36 @@ def potential_energy_kernel(q: np.ndarray, phi: float, mech: np.ndarray) -> floa
 
 
 @kernel
-def cylinder_kernel(q: np.ndarray, mech: np.ndarray, lengths: np.ndarray, c: np.ndarray) -> None:
-    """Cylinder lengths l_i(q) into lengths (3,) and C_ii = ∂l_i/∂q_i of (17)-(18) into c (3,)."""
+def cylinder_geometry(
+    c1: float, s1: float, c2: float, s2: float, q3: float, mech: np.ndarray
+) -> tuple[float, float, float, float, float, float]:
+    """(l1, l2, l3, C11, C22, C33): cylinder lengths l_i and C_ii = ∂l_i/∂q_i of (17)-(18)
+    from cos, sin of q1 and of q2 (scalars, for the integrator's right-hand side)."""
     r1 = mech[MECH_R1]
-    a1 = math.cos(q[0])
-    b1 = math.sin(q[0])
-    ux = a1 * mech[MECH_CYL1_COS] - b1 * mech[MECH_CYL1_SIN]
-    uy = b1 * mech[MECH_CYL1_COS] + a1 * mech[MECH_CYL1_SIN]
+    ux = c1 * mech[MECH_CYL1_COS] - s1 * mech[MECH_CYL1_SIN]
+    uy = s1 * mech[MECH_CYL1_COS] + c1 * mech[MECH_CYL1_SIN]
     dx = r1 * ux - mech[MECH_CYL1_X]
     dy = r1 * uy - mech[MECH_CYL1_Y]
-    lengths[0] = math.sqrt(dx * dx + dy * dy)
-    c[0] = r1 * (dy * ux - dx * uy) / lengths[0]
+    l1 = math.sqrt(dx * dx + dy * dy)
+    k1 = r1 * (dy * ux - dx * uy) / l1
 
     r2 = mech[MECH_R2]
-    a2 = math.cos(q[1])
-    b2 = math.sin(q[1])
-    vx = mech[MECH_CYL2_COS] * a2 + mech[MECH_CYL2_SIN] * b2
-    vy = mech[MECH_CYL2_SIN] * a2 - mech[MECH_CYL2_COS] * b2
+    vx = mech[MECH_CYL2_COS] * c2 + mech[MECH_CYL2_SIN] * s2
+    vy = mech[MECH_CYL2_SIN] * c2 - mech[MECH_CYL2_COS] * s2
     dx = r2 * vx - mech[MECH_CYL2_X]
     dy = r2 * vy - mech[MECH_CYL2_Y]
-    lengths[1] = math.sqrt(dx * dx + dy * dy)
-    c[1] = r2 * (dx * vy - dy * vx) / lengths[1]
+    l2 = math.sqrt(dx * dx + dy * dy)
+    k2 = r2 * (dx * vy - dy * vx) / l2
+    return l1, l2, mech[MECH_CYL3_L0] + q3, k1, k2, 1.0
 
-    lengths[2] = mech[MECH_CYL3_L0] + q[2]
-    c[2] = 1.0
+
+@kernel
+def cylinder_kernel(q: np.ndarray, mech: np.ndarray, lengths: np.ndarray, c: np.ndarray) -> None:
+    """Cylinder lengths l_i(q) into lengths (3,) and C_ii = ∂l_i/∂q_i of (17)-(18) into c (3,)."""
+    c1, s1, c2, s2 = math.cos(q[0]), math.sin(q[0]), math.cos(q[1]), math.sin(q[1])
+    lengths[0], lengths[1], lengths[2], c[0], c[1], c[2] = cylinder_geometry(
+        c1, s1, c2, s2, q[2], mech
+    )
 
 
 def _vector(name: str, value: np.ndarray, size: int) -> np.ndarray:

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from heave_gym.core import hermite5, solve3
+from heave_gym.core import hermite5, solve_sym3
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -33,12 +33,11 @@ def test_hermite5_on_a_wave_tick():
         assert abs(fdd + w * w * np.cos(w * t)) < 1e-7
 
 
-def test_solve3_matches_numpy():
+def test_solve_sym3_matches_numpy():
     rng = np.random.default_rng(3)
     for _ in range(20):
         a = rng.normal(size=(3, 3))
         m = a @ a.T + 0.1 * np.eye(3)
         r = rng.normal(size=3)
-        out = np.empty(3)
-        solve3(m, r, out)
+        out = solve_sym3(m[0, 0], m[0, 1], m[0, 2], m[1, 1], m[1, 2], m[2, 2], *r)
         np.testing.assert_allclose(out, np.linalg.solve(m, r), rtol=1e-10, atol=1e-12)
