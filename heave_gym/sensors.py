@@ -48,7 +48,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from heave_gym._jit import kernel, tick
+from heave_gym._jit import entry, kernel, tick
 from heave_gym.config import Config, ConfigError
 
 __all__ = [
@@ -82,6 +82,7 @@ __all__ = [
     "init_sensor_state",
     "measure",
     "pack_sensors",
+    "standard_normal_fill",
 ]
 
 Y_Q, Y_QD, Y_PA, Y_PB = 0, 3, 6, 9
@@ -209,3 +210,14 @@ def measure(
         y[Y_PA + i] = p_a[i] + sp[S_PRESSURE] * z[Z_PA + i]
         y[Y_PB + i] = p_b[i] + sp[S_PRESSURE] * z[Z_PB + i]
     _mru(base, z, sp, ss, y)
+
+
+@entry
+def standard_normal_fill(rng: np.random.Generator, out: np.ndarray) -> None:
+    """Fill the 2-D ``out`` with standard-normal draws from ``rng``, in C order: the same numbers
+    as ``rng.standard_normal(out=out)`` and the same generator state after (numba runs numpy's
+    ziggurat on the generator's own bit generator), about twice as fast here (measured on
+    these machines: ~4 ns a draw against numpy's ~11, plus ~7 µs a call)."""
+    for i in range(out.shape[0]):
+        for j in range(out.shape[1]):
+            out[i, j] = rng.standard_normal()

@@ -25,7 +25,15 @@ from heave_gym.controller import (
 from heave_gym.kinematics import MECH_E
 from heave_gym.plant import Plant
 from heave_gym.randomize import Draw, apply_draw, draw
-from heave_gym.sensors import N_NOISE, N_Y, S_LATENCY, SS_RING, init_sensor_state, pack_sensors
+from heave_gym.sensors import (
+    N_NOISE,
+    N_Y,
+    S_LATENCY,
+    SS_RING,
+    init_sensor_state,
+    pack_sensors,
+    standard_normal_fill,
+)
 from heave_gym.waves import BaseMotion, make_base_motion, make_stream
 
 NOISE_BLOCK = 500  # sensor-noise ticks drawn per generator call (25 agent periods)
@@ -169,7 +177,7 @@ class Simulation:
         for i, g in enumerate(self.rngs):
             kept = old - int(self.noise_pos[i])
             fresh[i, :kept] = self.noise[i, old - kept :]
-            g.standard_normal(out=fresh[i, kept:])
+            standard_normal_fill(g, fresh[i, kept:])
         self.noise = fresh
         self.noise_pos[:] = 0
         self._noise_left = size

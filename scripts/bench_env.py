@@ -7,8 +7,10 @@ Prints steps per second and real-time factor (simulated s per wall s) of
 (``gym.make_vec(..., vectorization_mode="vector_entry_point")``) at N = 16 and 64 (aggregate
 over the batch), and of ``gym.make("Reacher-v5")`` with zero action as the reference, then the
 ratios the project's goals are stated in: of the medians over repeats, and the median of the
-per-repeat ratios (the repeats interleave the candidates, so each pair is timed within the
-same few hundred milliseconds and machine load hits both alike). Needs the ``bench`` extra
+per-repeat ratios (the repeats interleave the candidates, so each pair is timed within about
+0.1 s and machine load hits both alike). Every timing is a whole number of sensor-noise blocks
+(25 agent steps; each environment draws its noise a block at a time), about ``--steps``
+env-steps. Needs the ``bench`` extra
 (``pip install -e ".[bench]"``) for MuJoCo; without it the Reacher rows are skipped.
 """
 
@@ -24,6 +26,9 @@ import numba
 import numpy as np
 
 import heave_gym  # noqa: F401  (registers HeaveComp-v0)
+from heave_gym.simulation import NOISE_BLOCK
+
+SINGLE = "HeaveComp-v0 (gym.make)"
 
 
 def stepper(env: gym.Env | gym.vector.VectorEnv) -> Callable[[int], None]:
@@ -44,7 +49,7 @@ def candidates() -> dict[str, tuple[gym.Env | gym.vector.VectorEnv, int, float]]
     """name → (env, envs per step, agent period)."""
     out: dict[str, tuple[gym.Env | gym.vector.VectorEnv, int, float]] = {}
     single = gym.make("HeaveComp-v0")
-    out["HeaveComp-v0 (gym.make)"] = (single, 1, single.unwrapped.dt)
+    out[SINGLE] = (single, 1, single.unwrapped.dt)
     for n in (16, 64):
         vec = gym.make_vec("HeaveComp-v0", num_envs=n, vectorization_mode="vector_entry_point")
         out[f"HeaveComp-v0 vector, N = {n}"] = (vec, n, vec.unwrapped.dt)
@@ -60,14 +65,17 @@ def candidates() -> dict[str, tuple[gym.Env | gym.vector.VectorEnv, int, float]]
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--steps", type=int, default=2000, help="steps per timing (single env)")
-    parser.add_argument("--repeats", type=int, default=9, help="interleaved repeats")
+    parser.add_argument("--steps", type=int, default=1000, help="env-steps per timing (about)")
+    parser.add_argument("--repeats", type=int, default=15, help="interleaved repeats")
     args = parser.parse_args()
     print(f"{os.cpu_count()} CPUs, numba {numba.__version__} with {numba.get_num_threads()} "
           f"threads, load {os.getloadavg()[0]:.2f}")  # fmt: skip
     envs = candidates()
     runs = {name: stepper(env) for name, (env, _, _) in envs.items()}
-    steps = {name: max(20, args.steps // n) for name, (_, n, _) in envs.items()}
+    # whole noise blocks per timing: each timing holds the same share of sensor-noise refills
+    block = NOISE_BLOCK // envs[SINGLE][0].unwrapped.batch.sim.ticks_per_agent
+    per_env = args.steps / block
+    steps = {name: block * max(1, round(per_env / n)) for name, (_, n, _) in envs.items()}
     for run in runs.values():
         run(50)  # warm-up: numba cache loads, MuJoCo model
     times: dict[str, list[float]] = {name: [] for name in envs}
@@ -84,8 +92,8 @@ def main() -> None:
         print(f"{name:32s} {1e6 * per_step:9.1f} {n / per_step:12.0f} {rtf[name]:9.1f}")
     print("\nratios of real-time factors (goals: single >= 0.5 x Reacher-v5; vector N = 64 >= "
           "1.7 x single):\nof the medians, and the median of each repeat's ratio (paired: both "
-          "timed within the same few hundred ms)")  # fmt: skip
-    single = "HeaveComp-v0 (gym.make)"
+          "timed within about 0.1 s)")  # fmt: skip
+    single = SINGLE
     pairs = [(single, "Reacher-v5 (MuJoCo)", "single / Reacher-v5")]
     for n in (16, 64):
         pairs.append((f"HeaveComp-v0 vector, N = {n}", single, f"vector N = {n:2d} / single"))

@@ -173,3 +173,18 @@ def test_clean_mode_returns_exact_values_and_true_velocities():
 def test_cutoff_above_nyquist_is_rejected():
     with pytest.raises(ConfigError, match=r"sensors\.velocity_cutoff"):
         se.pack_sensors(load_config(overrides={"sensors.velocity_cutoff": [20.0, 600.0, 20.0]}))
+
+
+@pytest.mark.parametrize("shape", [(500, 11), (3, 1), (0, 11), (7, 0)])
+def test_standard_normal_fill_is_numpys_draws_and_state(shape):
+    """The compiled fill gives numpy's own numbers, in C order, and leaves the generator where
+    numpy's fill leaves it (the next draws agree too); a strided target works as well."""
+    ours, ref = np.random.default_rng(11), np.random.default_rng(11)
+    got = np.full(shape, np.nan)
+    se.standard_normal_fill(ours, got)
+    np.testing.assert_array_equal(got, ref.standard_normal(shape))
+    assert ours.bit_generator.state == ref.bit_generator.state
+    wide = np.full((shape[0], 2 * shape[1]), np.nan)
+    se.standard_normal_fill(ours, wide[:, ::2])
+    np.testing.assert_array_equal(wide[:, ::2], ref.standard_normal(shape))
+    assert np.isnan(wide[:, 1::2]).all()
