@@ -5,13 +5,15 @@
 Prints steps per second and real-time factor (simulated s per wall s) of
 ``gym.make("HeaveComp-v0")`` stepped with zero action, of the vectorized env
 (``gym.make_vec(..., vectorization_mode="vector_entry_point")``) at N = 16 and 64 (aggregate
-over the batch), and of ``gym.make("Reacher-v5")`` with zero action as the reference, then the
-ratios the project's goals are stated in: of the medians over repeats, and the median of the
-per-repeat ratios (the repeats interleave the candidates, so each pair is timed within about
-0.1 s and machine load hits both alike). Every timing is a whole number of sensor-noise blocks
-(25 agent steps; each environment draws its noise a block at a time), about ``--steps``
-env-steps. Needs the ``bench`` extra
-(``pip install -e ".[bench]"``) for MuJoCo; without it the Reacher rows are skipped.
+over the batch; N = 64 also on one numba thread, the control), and of
+``gym.make("Reacher-v5")`` with zero action as the reference, then the ratios the project's
+goals are stated in: of the medians over repeats, and the median of the per-repeat ratios (the
+repeats interleave the candidates, so each pair is timed within about 0.1 s and machine load
+hits both alike). The control's ratio, two threads over one, is what the second core gave
+during the run. Every timing is a whole number of sensor-noise blocks (25 agent steps; each
+environment draws its noise a block at a time), about ``--steps`` env-steps. Needs the
+``bench`` extra (``pip install -e ".[bench]"``) for MuJoCo; without it the Reacher rows are
+skipped.
 """
 
 from __future__ import annotations
@@ -31,34 +33,44 @@ from heave_gym.simulation import NOISE_BLOCK
 SINGLE = "HeaveComp-v0 (gym.make)"
 
 
-def stepper(env: gym.Env | gym.vector.VectorEnv) -> Callable[[int], None]:
-    """``run(n)``: n steps with zero action (episode ends reset; rare at 3000 steps)."""
+def stepper(env: gym.Env | gym.vector.VectorEnv, threads: int) -> Callable[[int], None]:
+    """``run(n)``: n steps with zero action on ``threads`` numba threads (episode ends reset;
+    rare at 3000 steps)."""
     zero = np.zeros(env.action_space.shape, env.action_space.dtype)
     vector = isinstance(env, gym.vector.VectorEnv)
 
     def run(n: int) -> None:
+        numba.set_num_threads(threads)
         for _ in range(n):
             _, _, term, trunc, _ = env.step(zero)
             if not vector and (term or trunc):
                 env.reset()
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
 
     return run
 
 
-def candidates() -> dict[str, tuple[gym.Env | gym.vector.VectorEnv, int, float]]:
-    """name → (env, envs per step, agent period)."""
-    out: dict[str, tuple[gym.Env | gym.vector.VectorEnv, int, float]] = {}
+Candidate = tuple[gym.Env | gym.vector.VectorEnv, int, float, int]
+
+
+def candidates() -> dict[str, Candidate]:
+    """name → (env, envs per step, agent period, numba threads). The N = 64 batch on one
+    thread is the control: its paired ratio to two threads is what the machine's second core
+    gave during the run."""
+    out: dict[str, Candidate] = {}
+    cores = numba.config.NUMBA_NUM_THREADS
     single = gym.make("HeaveComp-v0")
-    out[SINGLE] = (single, 1, single.unwrapped.dt)
-    for n in (16, 64):
+    out[SINGLE] = (single, 1, single.unwrapped.dt, cores)
+    for n, threads in ((16, cores), (64, cores), (64, 1)):
         vec = gym.make_vec("HeaveComp-v0", num_envs=n, vectorization_mode="vector_entry_point")
-        out[f"HeaveComp-v0 vector, N = {n}"] = (vec, n, vec.unwrapped.dt)
+        name = f"HeaveComp-v0 vector, N = {n}" + (", 1 thread" if threads != cores else "")
+        out[name] = (vec, n, vec.unwrapped.dt, threads)
     try:
         reacher = gym.make("Reacher-v5")
-        out["Reacher-v5 (MuJoCo)"] = (reacher, 1, reacher.unwrapped.dt)
+        out["Reacher-v5 (MuJoCo)"] = (reacher, 1, reacher.unwrapped.dt, cores)
     except (gym.error.DependencyNotInstalled, ImportError) as exc:
         print(f"Reacher-v5 skipped: {exc}")
-    for env, _, _ in out.values():
+    for env, *_ in out.values():
         env.reset(seed=0)
     return out
 
@@ -71,11 +83,11 @@ def main() -> None:
     print(f"{os.cpu_count()} CPUs, numba {numba.__version__} with {numba.get_num_threads()} "
           f"threads, load {os.getloadavg()[0]:.2f}")  # fmt: skip
     envs = candidates()
-    runs = {name: stepper(env) for name, (env, _, _) in envs.items()}
+    runs = {name: stepper(env, threads) for name, (env, _, _, threads) in envs.items()}
     # whole noise blocks per timing: each timing holds the same share of sensor-noise refills
     block = NOISE_BLOCK // envs[SINGLE][0].unwrapped.batch.sim.ticks_per_agent
     per_env = args.steps / block
-    steps = {name: block * max(1, round(per_env / n)) for name, (_, n, _) in envs.items()}
+    steps = {name: block * max(1, round(per_env / n)) for name, (_, n, *_) in envs.items()}
     for run in runs.values():
         run(50)  # warm-up: numba cache loads, MuJoCo model
     times: dict[str, list[float]] = {name: [] for name in envs}
@@ -85,11 +97,11 @@ def main() -> None:
             run(steps[name])
             times[name].append((time.perf_counter() - start) / steps[name])
     rtf: dict[str, float] = {}
-    print(f"\n{'env':32s} {'us/step':>9s} {'env-steps/s':>12s} {'RTF':>9s}")
-    for name, (_, n, dt) in envs.items():
+    print(f"\n{'env':40s} {'us/step':>9s} {'env-steps/s':>12s} {'RTF':>9s}")
+    for name, (_, n, dt, _) in envs.items():
         per_step = float(np.median(times[name]))
         rtf[name] = n * dt / per_step
-        print(f"{name:32s} {1e6 * per_step:9.1f} {n / per_step:12.0f} {rtf[name]:9.1f}")
+        print(f"{name:40s} {1e6 * per_step:9.1f} {n / per_step:12.0f} {rtf[name]:9.1f}")
     print("\nratios of real-time factors (goals: single >= 0.5 x Reacher-v5; vector N = 64 >= "
           "1.7 x single):\nof the medians, and the median of each repeat's ratio (paired: both "
           "timed within about 0.1 s)")  # fmt: skip
@@ -97,12 +109,16 @@ def main() -> None:
     pairs = [(single, "Reacher-v5 (MuJoCo)", "single / Reacher-v5")]
     for n in (16, 64):
         pairs.append((f"HeaveComp-v0 vector, N = {n}", single, f"vector N = {n:2d} / single"))
+    control = "HeaveComp-v0 vector, N = 64"
+    pairs.append((control, f"{control}, 1 thread", "N = 64: 2 / 1 threads"))
     for a, b, label in pairs:
         if a in rtf and b in rtf:
             paired = [(envs[a][1] * envs[a][2] / ta) / (envs[b][1] * envs[b][2] / tb)
                       for ta, tb in zip(times[a], times[b], strict=True)]  # fmt: skip
             print(f"  {label:24s} {rtf[a] / rtf[b]:5.2f}   paired {np.median(paired):5.2f}")
-    for env, _, _ in envs.values():
+    print("(the last: what the second core gave during the run; vector N = 64 / single is that"
+          " times the batch's own gain on one thread)")  # fmt: skip
+    for env, *_ in envs.values():
         env.close()
 
 
