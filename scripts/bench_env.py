@@ -13,7 +13,8 @@ hits both alike). The control's ratio, two threads over one, is what the second 
 during the run. Every timing is a whole number of sensor-noise blocks (25 agent steps; each
 environment draws its noise a block at a time), about ``--steps`` env-steps. Needs the
 ``bench`` extra (``pip install -e ".[bench]"``) for MuJoCo; without it the Reacher rows are
-skipped.
+skipped. Last, one sensor-noise refill of 64 environments: numpy's fill against the compiled
+fill the simulation uses.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ import numba
 import numpy as np
 
 import heave_gym  # noqa: F401  (registers HeaveComp-v0)
+from heave_gym.sensors import N_NOISE, standard_normal_fill
 from heave_gym.simulation import NOISE_BLOCK
 
 SINGLE = "HeaveComp-v0 (gym.make)"
@@ -75,6 +77,32 @@ def candidates() -> dict[str, Candidate]:
     return out
 
 
+def noise_refill(repeats: int, n_envs: int = 64) -> None:
+    """One sensor-noise refill of a batch (each environment's generator, NOISE_BLOCK ticks):
+    numpy's fill against the compiled fill the simulation uses (the same numbers)."""
+    out = np.empty((n_envs, NOISE_BLOCK, N_NOISE))
+    gens = [np.random.default_rng(i) for i in range(n_envs)]
+    fills = {
+        "numpy Generator.standard_normal(out=)": lambda: [
+            g.standard_normal(out=out[i]) for i, g in enumerate(gens)
+        ],
+        "heave_gym.sensors.standard_normal_fill": lambda: [
+            standard_normal_fill(g, out[i]) for i, g in enumerate(gens)
+        ],
+    }
+    times: dict[str, list[float]] = {name: [] for name in fills}
+    for _ in range(repeats):
+        for name, fill in fills.items():
+            start = time.perf_counter()
+            fill()
+            times[name].append(time.perf_counter() - start)
+    print(f"\nsensor-noise refill, {n_envs} generators x {NOISE_BLOCK} ticks x {N_NOISE}:")
+    for name, ts in times.items():
+        print(f"  {name:40s} {1e3 * np.median(ts):6.2f} ms")
+    a, b = times.values()
+    print(f"  ratio (paired) {np.median(np.divide(a, b)):.2f}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--steps", type=int, default=1000, help="env-steps per timing (about)")
@@ -118,6 +146,7 @@ def main() -> None:
             print(f"  {label:24s} {rtf[a] / rtf[b]:5.2f}   paired {np.median(paired):5.2f}")
     print("(the last: what the second core gave during the run; vector N = 64 / single is that"
           " times the batch's own gain on one thread)")  # fmt: skip
+    noise_refill(args.repeats)
     for env, *_ in envs.values():
         env.close()
 
