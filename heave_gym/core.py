@@ -36,7 +36,7 @@ from heave_gym.controller import CS_TARGET, CS_U, controller_tick, global_tool_p
 from heave_gym.dynamics import base_frame_acceleration, cylinder_geometry, mass_bias_terms
 from heave_gym.hydraulics import clamp_pressure, cylinder_rates, spool_rates
 from heave_gym.kinematics import MECH_E, MECH_L_CLOSED, tool_position_kernel
-from heave_gym.sensors import N_NOISE, N_Y, measure
+from heave_gym.sensors import N_NOISE, N_Y, BitGenerator, bit_generator, draw_noise, measure
 from heave_gym.waves import StreamArrays, member_table
 
 IQ, IQD, IPA, IPB, IS, ISD = 0, 3, 6, 9, 12, 15
@@ -381,7 +381,7 @@ def _closed_loop_one(
     cs: np.ndarray,
     y: np.ndarray,
     table: np.ndarray,
-    z: np.ndarray,
+    bits: BitGenerator,
     res: np.ndarray,
     mech: np.ndarray,
     hyd: np.ndarray,
@@ -399,7 +399,7 @@ def _closed_loop_one(
     rows = (hyd[0], hyd[1], hyd[2])
     rows_c = (hyd_c[0], hyd_c[1], hyd_c[2])
     q, qd, pa, pb, base, zk, yk, u = ws.q, ws.qd, lp.pa, lp.pb, ws.base, lp.z, lp.y, sc.u
-    for k in range(z.shape[0]):  # copies, not views: no reference count in the tick loop
+    for k in range(log.shape[0]):  # copies, not views: no reference count in the tick loop
         for i in range(3):
             q[i] = x[IQ + i]
             qd[i] = x[IQD + i]
@@ -407,8 +407,7 @@ def _closed_loop_one(
             pb[i] = x[IPB + i]
         for j in range(6):
             base[j] = table[k, j]
-        for j in range(N_NOISE):
-            zk[j] = z[k, j]
+        draw_noise(bits, zk)
         measure(q, qd, pa, pb, base, zk, sp, ss, yk)
         controller_tick(yk, res, mech_c, rows_c, cp, cs, dt_ctrl, sc)
         rk4_tick(x, table, k, u, mech, rows, dt_ctrl, n_sub, ws)
@@ -427,8 +426,7 @@ def _period_one(
     cs: np.ndarray,
     y: np.ndarray,
     tables: np.ndarray,
-    noise: np.ndarray,
-    noise_pos: np.ndarray,
+    rngs: np.ndarray,
     res: np.ndarray,
     mech: np.ndarray,
     hyd: np.ndarray,
@@ -441,13 +439,10 @@ def _period_one(
     log: np.ndarray,
     waves: StreamArrays | None,
 ) -> None:
-    """Environment ``e`` of :func:`advance_closed_loop`: its base table, its noise, its loop."""
-    n = log.shape[1]
+    """Environment ``e`` of :func:`advance_closed_loop`: its base table, its loop."""
     if waves is not None:
-        member_table(waves, e, n, tables)
-    start = noise_pos[e]
-    noise_pos[e] = start + n
-    _closed_loop_one(x[e], ss[e], cs[e], y[e], tables[e], noise[e, start : start + n], res[e],
+        member_table(waves, e, log.shape[1], tables)
+    _closed_loop_one(x[e], ss[e], cs[e], y[e], tables[e], bit_generator(rngs, e), res[e],
                      mech[e], hyd[e], mech_c[e], hyd_c[e], sp[e], cp[e], dt_ctrl, n_sub,
                      log[e])  # fmt: skip
 
@@ -459,8 +454,7 @@ def advance_closed_loop(
     cs: np.ndarray,
     y: np.ndarray,
     tables: np.ndarray,
-    noise: np.ndarray,
-    noise_pos: np.ndarray,
+    rngs: np.ndarray,
     res: np.ndarray,
     mech: np.ndarray,
     hyd: np.ndarray,
@@ -482,14 +476,16 @@ def advance_closed_loop(
     rest of its log is NaN). Shapes (N environments): x (N, 18), ss (N, ·), cs (N, N_CS),
     y (N, N_Y) the last sensor vector, out; tables (N, n+1, 6) the base at the ticks, filled
     here from ``waves`` (a :attr:`heave_gym.waves.BaseMotionStream.arrays`, advanced n ticks)
-    or, when None, given; noise (N, ·, N_NOISE) standard normal draws, of which environment e
-    uses the n from noise_pos[e] on (noise_pos advances by n); res (N, N_RES); mech, mech_c
+    or, when None, given; rngs (N, 4) uint64 each environment's sensor-noise generator as
+    :func:`heave_gym.sensors.rng_pointers` (N_NOISE standard normals drawn per tick, the
+    generators advance; each must be a different generator, kept alive by the caller);
+    res (N, N_RES); mech, mech_c
     (N, MECH_SIZE) plant's and controller's mechanics; hyd, hyd_c (N, 3, N_HYD); sp (N, N_SP);
     cp (N, N_CP); log (N, n, N_LOG), out.
     """
     for e in range(x.shape[0]):
-        _period_one(e, x, ss, cs, y, tables, noise, noise_pos, res, mech, hyd, mech_c, hyd_c,
-                    sp, cp, dt_ctrl, n_sub, log, waves)  # fmt: skip
+        _period_one(e, x, ss, cs, y, tables, rngs, res, mech, hyd, mech_c, hyd_c, sp, cp,
+                    dt_ctrl, n_sub, log, waves)  # fmt: skip
 
 
 @entry_parallel
@@ -499,8 +495,7 @@ def advance_closed_loop_parallel(
     cs: np.ndarray,
     y: np.ndarray,
     tables: np.ndarray,
-    noise: np.ndarray,
-    noise_pos: np.ndarray,
+    rngs: np.ndarray,
     res: np.ndarray,
     mech: np.ndarray,
     hyd: np.ndarray,
@@ -515,5 +510,5 @@ def advance_closed_loop_parallel(
 ) -> None:
     """:func:`advance_closed_loop` with the batch spread over threads (the same numbers)."""
     for e in prange(x.shape[0]):
-        _period_one(e, x, ss, cs, y, tables, noise, noise_pos, res, mech, hyd, mech_c, hyd_c,
-                    sp, cp, dt_ctrl, n_sub, log, waves)  # fmt: skip
+        _period_one(e, x, ss, cs, y, tables, rngs, res, mech, hyd, mech_c, hyd_c, sp, cp,
+                    dt_ctrl, n_sub, log, waves)  # fmt: skip

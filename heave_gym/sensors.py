@@ -8,10 +8,12 @@ by a filtered difference: v̂_k = a v̂_{k−1} + (1 − a)(q̃_k − q̃_{k−1
 (a first-order low-pass with cutoff f_c on the backward difference). With ``sensors.clean`` the
 kernel returns the exact values and the true velocities, without latency.
 
-Noise is deterministic: :func:`measure` adds ``std * z`` where the caller passes N_NOISE
-standard-normal draws per tick from its own seeded ``numpy.random.Generator`` (never numba's
-global RNG), e.g. ``z = rng.standard_normal((n_ticks, N_NOISE))``; clean mode ignores them, so
-the stream stays aligned when the option changes.
+Noise is deterministic: :func:`measure` adds ``std * z`` where ``z`` holds N_NOISE
+standard-normal draws per tick from the environment's own seeded ``numpy.random.Generator``
+(never numba's global RNG): the compiled closed loop draws them each tick with
+:func:`draw_noise` from the generator's :func:`rng_pointers`, which gives exactly
+``rng.standard_normal((n_ticks, N_NOISE))``; clean mode ignores them, so the stream stays
+aligned when the option changes.
 
 Measurement vector ``y`` (length N_Y):
 
@@ -43,12 +45,17 @@ resolutions (rad), S_POT (m), S_PRESSURE (Pa), S_MRU + 0..3 noise std of h, ḣ,
 
 from __future__ import annotations
 
+import ctypes
 import math
 from collections.abc import Sequence
 
 import numpy as np
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
+from numba.np.random.distributions import random_standard_normal
 
-from heave_gym._jit import entry, kernel, tick
+from heave_gym._jit import kernel, tick
 from heave_gym.config import Config, ConfigError
 
 __all__ = [
@@ -79,10 +86,13 @@ __all__ = [
     "Z_PA",
     "Z_PB",
     "Z_POT",
+    "BitGenerator",
+    "bit_generator",
+    "draw_noise",
     "init_sensor_state",
     "measure",
     "pack_sensors",
-    "standard_normal_fill",
+    "rng_pointers",
 ]
 
 Y_Q, Y_QD, Y_PA, Y_PB = 0, 3, 6, 9
@@ -212,12 +222,57 @@ def measure(
     _mru(base, z, sp, ss, y)
 
 
-@entry
-def standard_normal_fill(rng: np.random.Generator, out: np.ndarray) -> None:
-    """Fill the 2-D ``out`` with standard-normal draws from ``rng``, in C order: the same numbers
-    as ``rng.standard_normal(out=out)`` and the same generator state after (numba runs numpy's
-    ziggurat on the generator's own bit generator), about twice as fast here (measured on
-    these machines: ~4 ns a draw against numpy's ~11, plus ~7 µs a call)."""
-    for i in range(out.shape[0]):
-        for j in range(out.shape[1]):
-            out[i, j] = rng.standard_normal()
+def rng_pointers(rng: np.random.Generator) -> np.ndarray:
+    """The raw pointers of ``rng``'s bit generator (state, next_uint64, next_uint32,
+    next_double) as uint64 (4,), for :func:`bit_generator` inside compiled code. They stay
+    valid while ``rng`` lives: the caller keeps it."""
+    c = rng.bit_generator.ctypes
+
+    def address(function: object) -> int:
+        return ctypes.cast(function, ctypes.c_void_p).value
+
+    return np.array(
+        [c.state_address, address(c.next_uint64), address(c.next_uint32),
+         address(c.next_double)], dtype=np.uint64,
+    )  # fmt: skip
+
+
+BitGenerator = types.NumPyRandomBitGeneratorType  # numba's type of a bit generator
+_BIT_GENERATOR = BitGenerator("bit_generator")
+
+
+@intrinsic
+def bit_generator(typingctx, pointers, row):
+    """``bit_generator(pointers, row)``: numba's view of the numpy bit generator whose
+    :func:`rng_pointers` are ``pointers[row]`` (an (N, 4) uint64 array): what numba builds
+    when a ``numpy.random.Generator`` is passed in, without the ~7 µs of unboxing one (read
+    through ctypes) at every call."""
+
+    def codegen(context, builder, signature, args):
+        array_type = signature.args[0]
+        array = context.make_array(array_type)(context, builder, args[0])
+
+        def column(j: int):
+            index = [args[1], context.get_constant(types.intp, j)]
+            slot = cgutils.get_item_pointer(context, builder, array_type, array, index)
+            return builder.load(slot)
+
+        bits = cgutils.create_struct_proxy(_BIT_GENERATOR)(context, builder)
+        bits.parent = context.get_constant_null(types.pyobject)
+        bits.state_address = bits.state = column(0)
+        bits.fnptr_next_uint64 = column(1)
+        bits.fnptr_next_uint32 = column(2)
+        bits.fnptr_next_double = column(3)
+        bits.bit_generator = context.get_constant(types.uintp, 0)
+        return bits._getvalue()
+
+    return _BIT_GENERATOR(pointers, row), codegen
+
+
+@kernel
+def draw_noise(bits: BitGenerator, z: np.ndarray) -> None:
+    """Fill ``z`` (N_NOISE,) with standard-normal draws from ``bits`` (a :func:`bit_generator`):
+    numba's port of numpy's ziggurat on the generator's own state, so numpy's numbers, and the
+    Python generator advances as if numpy had drawn them."""
+    for j in range(z.size):
+        z[j] = random_standard_normal(bits)

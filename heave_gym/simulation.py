@@ -26,19 +26,16 @@ from heave_gym.kinematics import MECH_E
 from heave_gym.plant import Plant
 from heave_gym.randomize import Draw, apply_draw, draw
 from heave_gym.sensors import (
-    N_NOISE,
     N_Y,
     S_LATENCY,
     SS_RING,
     init_sensor_state,
     pack_sensors,
-    standard_normal_fill,
+    rng_pointers,
 )
 from heave_gym.waves import BaseMotion, make_base_motion, make_stream
 
-NOISE_BLOCK = 500  # sensor-noise ticks drawn per generator call (25 agent periods)
-
-__all__ = ["NOISE_BLOCK", "Simulation", "episode_rngs", "start_episode"]
+__all__ = ["Simulation", "episode_rngs", "start_episode"]
 
 
 def episode_rngs(
@@ -90,11 +87,9 @@ class Simulation:
         self.cs = np.zeros((n, N_CS))
         self.y = np.zeros((n, N_Y))
         self.res = np.zeros((n, N_RES))
-        self.rngs: list[np.random.Generator] = [np.random.default_rng(0) for _ in range(n)]
-        # sensor noise drawn NOISE_BLOCK ticks at a time (the same numbers as tick by tick)
-        self.noise = np.empty((n, NOISE_BLOCK, N_NOISE))
-        self.noise_pos = np.full(n, NOISE_BLOCK, np.int64)
-        self._noise_left = 0  # ticks every environment has drawn ahead
+        # each environment's sensor-noise generator, and its pointers the kernel draws through
+        self._rngs = [np.random.default_rng(0) for _ in range(n)]
+        self._rng_pointers = np.stack([rng_pointers(g) for g in self._rngs])
         self.motions: list[BaseMotion | None] = [None] * n
         self.stream = None
         self._waves = None  # the stream's arrays when the kernel advances it itself
@@ -127,10 +122,11 @@ class Simulation:
         ``motion``; its sensor noise is drawn from ``rng`` from now on. The target X_T is the
         tool point's true global position at t = 0 (global fixation)."""
         q0 = np.asarray(self.config.sim.start_pose if q0 is None else q0, dtype=np.float64)
+        if any(g is rng for i, g in enumerate(self._rngs) if i != env):
+            raise ValueError("rng: already the sensor-noise generator of another environment")
         self.motions[env] = motion
-        self.rngs[env] = rng
-        self.noise_pos[env] = self.noise.shape[1]  # draws of the previous generator dropped
-        self._noise_left = 0
+        self._rngs[env] = rng  # kept alive: the kernel draws through its pointers
+        self._rng_pointers[env] = rng_pointers(rng)
         if self.stream is None or not self._stream_fits(motion):
             self._rebuild_stream(env, motion)
         else:
@@ -168,20 +164,6 @@ class Simulation:
     def _seek(self, env: int, tick: int) -> None:
         self.stream.reset(env, self.motions[env], tick * self.dt_ctrl)
 
-    def _draw_noise(self, n: int) -> None:
-        """Make sure every environment has n noise ticks drawn ahead: each tops its buffer up
-        from its own generator, in order, so the draws do not depend on the block size."""
-        old = self.noise.shape[1]
-        size = max(old, n)
-        fresh = self.noise if size == old else np.empty((self.n_envs, size, N_NOISE))
-        for i, g in enumerate(self.rngs):
-            kept = old - int(self.noise_pos[i])
-            fresh[i, :kept] = self.noise[i, old - kept :]
-            standard_normal_fill(g, fresh[i, kept:])
-        self.noise = fresh
-        self.noise_pos[:] = 0
-        self._noise_left = size
-
     def run(self, n_ticks: int | None = None, res: np.ndarray | None = None) -> np.ndarray:
         """Advance every environment ``n_ticks`` controller ticks (default one agent period)
         with the residual ``res`` (N, N_RES) held; returns the tick log (N, n, N_LOG) of
@@ -196,15 +178,12 @@ class Simulation:
         waves = self._waves
         if waves is None:
             self.stream.next(n, self._tables)
-        if self._noise_left < n:
-            self._draw_noise(n)
-        self._noise_left -= n
         log = np.empty((self.n_envs, n, core.N_LOG))
         kernel = core.advance_closed_loop_parallel if self.n_envs > 1 else core.advance_closed_loop
         p = self.plant
-        kernel(p._x, self.ss, self.cs, self.y, self._tables, self.noise, self.noise_pos,
-               self.res, p.mech, p.hyd, self.mech_c, self.hyd_c, self.sp, self.cp, self.dt_ctrl,
-               p.n_sub, log, waves)  # fmt: skip
+        kernel(p._x, self.ss, self.cs, self.y, self._tables, self._rng_pointers, self.res,
+               p.mech, p.hyd, self.mech_c, self.hyd_c, self.sp, self.cp, self.dt_ctrl, p.n_sub,
+               log, waves)  # fmt: skip
         return log
 
 

@@ -10,11 +10,8 @@ over the batch; N = 64 also on one numba thread, the control), and of
 goals are stated in: of the medians over repeats, and the median of the per-repeat ratios (the
 repeats interleave the candidates, so each pair is timed within about 0.1 s and machine load
 hits both alike). The control's ratio, two threads over one, is what the second core gave
-during the run. Every timing is a whole number of sensor-noise blocks (25 agent steps; each
-environment draws its noise a block at a time), about ``--steps`` env-steps. Needs the
-``bench`` extra (``pip install -e ".[bench]"``) for MuJoCo; without it the Reacher rows are
-skipped. Last, one sensor-noise refill of 64 environments: numpy's fill against the compiled
-fill the simulation uses.
+during the run. Each timing is about ``--steps`` env-steps. Needs the ``bench`` extra
+(``pip install -e ".[bench]"``) for MuJoCo; without it the Reacher rows are skipped.
 """
 
 from __future__ import annotations
@@ -29,8 +26,6 @@ import numba
 import numpy as np
 
 import heave_gym  # noqa: F401  (registers HeaveComp-v0)
-from heave_gym.sensors import N_NOISE, standard_normal_fill
-from heave_gym.simulation import NOISE_BLOCK
 
 SINGLE = "HeaveComp-v0 (gym.make)"
 
@@ -77,32 +72,6 @@ def candidates() -> dict[str, Candidate]:
     return out
 
 
-def noise_refill(repeats: int, n_envs: int = 64) -> None:
-    """One sensor-noise refill of a batch (each environment's generator, NOISE_BLOCK ticks):
-    numpy's fill against the compiled fill the simulation uses (the same numbers)."""
-    out = np.empty((n_envs, NOISE_BLOCK, N_NOISE))
-    gens = [np.random.default_rng(i) for i in range(n_envs)]
-    fills = {
-        "numpy Generator.standard_normal(out=)": lambda: [
-            g.standard_normal(out=out[i]) for i, g in enumerate(gens)
-        ],
-        "heave_gym.sensors.standard_normal_fill": lambda: [
-            standard_normal_fill(g, out[i]) for i, g in enumerate(gens)
-        ],
-    }
-    times: dict[str, list[float]] = {name: [] for name in fills}
-    for _ in range(repeats):
-        for name, fill in fills.items():
-            start = time.perf_counter()
-            fill()
-            times[name].append(time.perf_counter() - start)
-    print(f"\nsensor-noise refill, {n_envs} generators x {NOISE_BLOCK} ticks x {N_NOISE}:")
-    for name, ts in times.items():
-        print(f"  {name:40s} {1e3 * np.median(ts):6.2f} ms")
-    a, b = times.values()
-    print(f"  ratio (paired) {np.median(np.divide(a, b)):.2f}")
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--steps", type=int, default=1000, help="env-steps per timing (about)")
@@ -112,10 +81,7 @@ def main() -> None:
           f"threads, load {os.getloadavg()[0]:.2f}")  # fmt: skip
     envs = candidates()
     runs = {name: stepper(env, threads) for name, (env, _, _, threads) in envs.items()}
-    # whole noise blocks per timing: each timing holds the same share of sensor-noise refills
-    block = NOISE_BLOCK // envs[SINGLE][0].unwrapped.batch.sim.ticks_per_agent
-    per_env = args.steps / block
-    steps = {name: block * max(1, round(per_env / n)) for name, (_, n, *_) in envs.items()}
+    steps = {name: max(20, round(args.steps / n)) for name, (_, n, *_) in envs.items()}
     for run in runs.values():
         run(50)  # warm-up: numba cache loads, MuJoCo model
     times: dict[str, list[float]] = {name: [] for name in envs}
@@ -146,7 +112,6 @@ def main() -> None:
             print(f"  {label:24s} {rtf[a] / rtf[b]:5.2f}   paired {np.median(paired):5.2f}")
     print("(the last: what the second core gave during the run; vector N = 64 / single is that"
           " times the batch's own gain on one thread)")  # fmt: skip
-    noise_refill(args.repeats)
     for env, *_ in envs.values():
         env.close()
 

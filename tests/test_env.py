@@ -24,6 +24,17 @@ from heave_gym.controller import (
     pack_controller,
 )
 from heave_gym.env import HeaveCompEnv
+from heave_gym.sensors import (
+    N_NOISE,
+    S_POT,
+    S_PRESSURE,
+    Y_PA,
+    Y_PB,
+    Y_Q,
+    Z_PA,
+    Z_PB,
+    Z_POT,
+)
 from heave_gym.simulation import Simulation, start_episode
 from heave_gym.vector import HeaveCompVectorEnv
 
@@ -221,27 +232,38 @@ def test_reset_seed_reproduces_the_episode() -> None:
     assert not np.array_equal(a["obs"], c["obs"])
 
 
-@pytest.mark.parametrize("block", [1, 45])
-def test_sensor_noise_does_not_depend_on_how_far_ahead_it_is_drawn(
-    block: int, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    """The simulation draws sensor noise NOISE_BLOCK ticks ahead; a block of 1 (drawn call by
-    call, growing to each call's length) and one of 45 (topped up with a remainder kept) give
-    the default's numbers bit for bit, over calls of several lengths and a reset."""
-    lengths = [20, 7, 33, 20, 50, 1, 20]
+def test_sensor_noise_is_the_episode_generators_draws_tick_by_tick() -> None:
+    """The compiled loop draws N_NOISE standard normals per tick from each environment's own
+    generator: the pressure transducers and the potentiometer read the true value plus std
+    times exactly numpy's draws of a generator seeded alike, tick by tick, in a batch of two
+    where the other environment draws too; the generator is left where numpy's would be."""
+    cfg = heave_gym.load_config()
+    sim = Simulation(cfg, 2)
+    start_episode(sim, 0, 3)
+    start_episode(sim, 1, 4)
+    _, sensors_rng, _ = simulation.episode_rngs(4)
+    sp = sim.sp[1]
+    for _ in range(30):
+        x = sim.plant.state[1].copy()  # the true state the sensors sample at the tick's start
+        sim.run(1)
+        z = sensors_rng.standard_normal(N_NOISE)
+        y = sim.y[1]
+        p_a, p_b = x[core.IPA : core.IPA + 3], x[core.IPB : core.IPB + 3]
+        scale = max(p_a.max(), p_b.max()) * 1e-15  # the rounding of p + std z
+        noise_a, noise_b = sp[S_PRESSURE] * z[Z_PA : Z_PA + 3], sp[S_PRESSURE] * z[Z_PB : Z_PB + 3]
+        np.testing.assert_allclose(y[Y_PA : Y_PA + 3] - p_a, noise_a, atol=scale)
+        np.testing.assert_allclose(y[Y_PB : Y_PB + 3] - p_b, noise_b, atol=scale)
+        assert y[Y_Q + 2] - x[core.IQ + 2] == pytest.approx(sp[S_POT] * z[Z_POT], abs=1e-15)
+    assert sim._rngs[1].bit_generator.state == sensors_rng.bit_generator.state
 
-    def logs() -> np.ndarray:
-        sim = Simulation(heave_gym.load_config(), 2)
-        start_episode(sim, 0, 3)
-        start_episode(sim, 1, 4)
-        out = [sim.run(n) for n in lengths]
-        start_episode(sim, 1, 5)
-        out += [sim.run(n) for n in lengths]
-        return np.concatenate(out, axis=1)
 
-    default = logs()
-    monkeypatch.setattr(simulation, "NOISE_BLOCK", block)
-    np.testing.assert_array_equal(logs(), default)
+def test_one_generator_for_two_environments_is_refused() -> None:
+    sim = Simulation(heave_gym.load_config(), 2)
+    start_episode(sim, 0, 3)
+    rng = np.random.default_rng(1)
+    sim.reset(1, sim.motions[0], rng)
+    with pytest.raises(ValueError, match="rng: already the sensor-noise generator"):
+        sim.reset(0, sim.motions[0], rng)
 
 
 def test_seeded_episode_is_identical_in_a_fresh_process() -> None:

@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from numba import njit
 
 from heave_gym import ConfigError, load_config
 from heave_gym import sensors as se
@@ -175,16 +176,26 @@ def test_cutoff_above_nyquist_is_rejected():
         se.pack_sensors(load_config(overrides={"sensors.velocity_cutoff": [20.0, 600.0, 20.0]}))
 
 
-@pytest.mark.parametrize("shape", [(500, 11), (3, 1), (0, 11), (7, 0)])
-def test_standard_normal_fill_is_numpys_draws_and_state(shape):
-    """The compiled fill gives numpy's own numbers, in C order, and leaves the generator where
-    numpy's fill leaves it (the next draws agree too); a strided target works as well."""
-    ours, ref = np.random.default_rng(11), np.random.default_rng(11)
-    got = np.full(shape, np.nan)
-    se.standard_normal_fill(ours, got)
-    np.testing.assert_array_equal(got, ref.standard_normal(shape))
-    assert ours.bit_generator.state == ref.bit_generator.state
-    wide = np.full((shape[0], 2 * shape[1]), np.nan)
-    se.standard_normal_fill(ours, wide[:, ::2])
-    np.testing.assert_array_equal(wide[:, ::2], ref.standard_normal(shape))
-    assert np.isnan(wide[:, 1::2]).all()
+@njit(cache=True)
+def _draw(pointers: np.ndarray, row: int, out: np.ndarray) -> None:
+    bits = se.bit_generator(pointers, row)
+    z = np.empty(out.shape[1])
+    for i in range(out.shape[0]):
+        se.draw_noise(bits, z)
+        out[i] = z
+
+
+def test_compiled_noise_draws_are_numpys_and_advance_the_generator():
+    """draw_noise through a generator's raw pointers gives numpy's own numbers in order and
+    leaves the Python generator where numpy's drawing would; other rows' generators are not
+    touched."""
+    ours = [np.random.default_rng(s) for s in (11, 12)]
+    pointers = np.stack([se.rng_pointers(g) for g in ours])
+    untouched = ours[0].bit_generator.state
+    got = np.full((2000, se.N_NOISE), np.nan)  # ~0.7 % of draws take the ziggurat's slow paths
+    _draw(pointers, 1, got)
+    ref = np.random.default_rng(12)
+    np.testing.assert_array_equal(got, ref.standard_normal(got.shape))
+    assert ours[1].bit_generator.state == ref.bit_generator.state
+    assert ours[0].bit_generator.state == untouched
+    assert ours[1].standard_normal() == ref.standard_normal()  # Python continues the stream
