@@ -301,17 +301,16 @@ def report_closed_loop(cfg: Config, durations: tuple[float, float], repeats: int
     print(f"  {'run':40s} {'sim s':>6s} {'RTF total':>10s} {'RTF/env':>9s} {'us/step':>9s}")
     for n_envs, seconds in ((1, durations[0]), (BATCH, durations[1])):
         steps = round(seconds / cfg.sim.dt_agent)
+        sim = Simulation(cfg, n_envs)
+        for i in range(n_envs):
+            start_episode(sim, i, i)  # episode set-up (wave synthesis) not timed
+        sim.run()  # warm-up
 
-        def run(n_envs: int = n_envs, steps: int = steps) -> None:
-            sim = Simulation(cfg, n_envs)
-            for i in range(n_envs):
-                start_episode(sim, i, i)
+        def run(sim: Simulation = sim, steps: int = steps) -> None:
             for _ in range(steps):
                 sim.run()
 
-        run()  # warm-up
-        sim_setup = median_time(lambda n_envs=n_envs: run(n_envs, 0), repeats)
-        wall = median_time(run, repeats) - sim_setup  # episode set-up (wave synthesis) excluded
+        wall = median_time(run, repeats)  # the episodes go on from repeat to repeat
         rtf = n_envs * seconds / wall
         name = f"{n_envs:3d} env(s), {numba.get_num_threads()} thread(s)"
         print(f"  {name:40s} {seconds:6.1f} {rtf:10.1f} {rtf / n_envs:9.1f} "
