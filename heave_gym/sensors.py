@@ -246,7 +246,9 @@ def bit_generator(typingctx, pointers, row):
     """``bit_generator(pointers, row)``: numba's view of the numpy bit generator whose
     :func:`rng_pointers` are ``pointers[row]`` (an (N, 4) uint64 array): what numba builds
     when a ``numpy.random.Generator`` is passed in, without the ~7 µs of unboxing one (read
-    through ctypes) at every call."""
+    through ctypes) at every call. It fills numba's own struct model of a bit generator
+    (``numba.np.random.generator_core``, the same members from numba 0.56 to 0.68);
+    ``tests/test_sensors.py`` checks the draws against numpy's."""
 
     def codegen(context, builder, signature, args):
         array_type = signature.args[0]
