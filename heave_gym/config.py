@@ -202,6 +202,8 @@ class Config(Mapping[str, Any]):
         return self._wrap(key, node)
 
     def __getattr__(self, name: str) -> Any:
+        if name.startswith("_"):  # not a parameter: copy and pickle probe for these
+            raise AttributeError(name)
         try:
             return self[name]
         except KeyError as exc:

@@ -1,6 +1,8 @@
 """The parameter file machinery: schema from the default file, errors that name the key."""
 
+import copy
 import math
+import pickle
 
 import pytest
 import yaml
@@ -97,3 +99,13 @@ def test_config_is_read_only():
         cfg["sim"] = 1  # type: ignore[index]
     with pytest.raises(AttributeError):
         cfg.sim.dt_phys = 1.0
+
+
+def test_config_survives_copy_and_pickle():
+    cfg = load_config(overrides={"sim.dt_agent": 0.04})
+    for twin in (copy.deepcopy(cfg), pickle.loads(pickle.dumps(cfg))):
+        assert twin["sim.dt_agent"] == 0.04
+        assert twin.to_dict() == cfg.to_dict()
+        assert twin.unit("sim.dt_agent") == cfg.unit("sim.dt_agent") == "s"
+    with pytest.raises(AttributeError):
+        _ = cfg._not_a_parameter
