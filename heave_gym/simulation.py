@@ -96,6 +96,12 @@ class Simulation:
         self._ready = False  # every environment reset at least once
         self._tables = np.empty((n, 0, 6))
 
+    def __setstate__(self, state: dict) -> None:
+        """Unpickled or deep-copied: the generators are new objects, so point the kernel at
+        them (the pointers copied along would still name the original's)."""
+        self.__dict__.update(state)
+        self._rng_pointers = np.stack([rng_pointers(g) for g in self._rngs])
+
     def _rows(self, given: np.ndarray | None, nominal: np.ndarray, name: str) -> np.ndarray:
         if given is None:
             return np.repeat(nominal[None], self.n_envs, axis=0)

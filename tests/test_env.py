@@ -3,7 +3,9 @@ end, seeding, checkers, rendering, and the vectorized environments against N sin
 
 from __future__ import annotations
 
+import copy
 import inspect
+import pickle
 import re
 import subprocess
 import sys
@@ -255,6 +257,24 @@ def test_sensor_noise_is_the_episode_generators_draws_tick_by_tick() -> None:
         np.testing.assert_allclose(y[Y_PB : Y_PB + 3] - p_b, noise_b, atol=scale)
         assert y[Y_Q + 2] - x[core.IQ + 2] == pytest.approx(sp[S_POT] * z[Z_POT], abs=1e-15)
     assert sim._rngs[1].bit_generator.state == sensors_rng.bit_generator.state
+
+
+def test_deep_copied_and_unpickled_envs_go_on_alone() -> None:
+    """A copy continues the episode exactly as the original does, from its own generators:
+    stepping one first does not change the other's numbers (the compiled loop draws through
+    each copy's own generator pointers)."""
+    env = gym.make("HeaveComp-v0")
+    env.reset(seed=1)
+    action = np.full(3, 0.2, np.float32)
+    for _ in range(5):
+        env.step(action)
+    twins = [copy.deepcopy(env), pickle.loads(pickle.dumps(env.unwrapped))]
+    ours = [env.step(action) for _ in range(10)]
+    for twin in twins:
+        theirs = [twin.step(action) for _ in range(10)]
+        for (obs, reward, *_), (obs_twin, reward_twin, *_) in zip(ours, theirs, strict=True):
+            np.testing.assert_array_equal(obs, obs_twin)
+            assert reward == reward_twin
 
 
 def test_one_generator_for_two_environments_is_refused() -> None:
