@@ -1,9 +1,12 @@
 """The compiled core: plant state layout, right-hand side and the fixed-step integrator.
 
-Everything here is a pure numba kernel (gymnax style): arrays and packed parameters in, arrays
-out, no globals but index constants, a leading batch dimension. One call advances every
-environment of a batch by a whole number of controller ticks, each made of ``n_sub`` physics
-steps of classical RK4, with no Python in between.
+Everything here is a numba kernel in gymnax style: arrays and packed parameters in, arrays
+out (in place), no globals but index constants, a leading batch dimension. One call advances
+every environment of a batch by a whole number of controller ticks, each made of ``n_sub``
+physics steps of classical RK4, with no Python in between. The one state outside the arrays is
+each environment's sensor-noise ``numpy.random.Generator``: the closed loop draws from it
+through its pointers (:func:`heave_gym.sensors.rng_pointers`) and so advances it in place,
+as ``rng.standard_normal`` would (inside the parallel call, with no serial refill before it).
 
 Plant state ``x`` (one row per environment, float64):
 
