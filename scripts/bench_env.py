@@ -99,10 +99,9 @@ def main() -> None:
     print("\nratios of real-time factors (goals: single >= 0.5 x Reacher-v5; vector N = 64 >= "
           "1.7 x single):\nof the medians, and the median of each repeat's ratio (paired: both "
           "timed within about 0.1 s)")  # fmt: skip
-    single = SINGLE
-    pairs = [(single, "Reacher-v5 (MuJoCo)", "single / Reacher-v5")]
+    pairs = [(SINGLE, "Reacher-v5 (MuJoCo)", "single / Reacher-v5")]
     for n in (16, 64):
-        pairs.append((f"HeaveComp-v0 vector, N = {n}", single, f"vector N = {n:2d} / single"))
+        pairs.append((f"HeaveComp-v0 vector, N = {n}", SINGLE, f"vector N = {n:2d} / single"))
     control = "HeaveComp-v0 vector, N = 64"
     pairs.append((control, f"{control}, 1 thread", "N = 64: 2 / 1 threads"))
     for a, b, label in pairs:
