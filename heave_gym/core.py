@@ -512,6 +512,6 @@ def advance_closed_loop_parallel(
     waves: StreamArrays | None,
 ) -> None:
     """:func:`advance_closed_loop` with the batch spread over threads (the same numbers)."""
-    for e in prange(x.shape[0]):
-        _period_one(e, x, ss, cs, y, tables, rngs, res, mech, hyd, mech_c, hyd_c, sp, cp,
+    for e in prange(x.shape[0]):  # prange's index is unsigned: int64 keeps one signature
+        _period_one(np.int64(e), x, ss, cs, y, tables, rngs, res, mech, hyd, mech_c, hyd_c, sp, cp,
                     dt_ctrl, n_sub, log, waves)  # fmt: skip

@@ -61,7 +61,7 @@ class Plant:
 
     def _rows(self, given: np.ndarray | None, nominal: np.ndarray, name: str) -> np.ndarray:
         if given is None:
-            return np.array(np.broadcast_to(nominal, (self.n_envs, *nominal.shape)))
+            return np.repeat(nominal[None], self.n_envs, axis=0)  # C order: one compiled layout
         rows = np.ascontiguousarray(given, dtype=np.float64)
         if rows.shape != (self.n_envs, *nominal.shape):
             raise ValueError(
