@@ -1,22 +1,15 @@
-"""Train a residual agent from this folder: ``heave-gym train`` with its options.
+"""Train a residual agent from the checkout: the same as ``heave-gym train``, options and all.
 
     python agents/train.py [options]        # e.g. --algo td3 --steps 100000
 
-Outputs go to ``agents/models/<algo>_residual`` (``<algo>_pure`` with ``--pure``) unless
-``--out`` says otherwise; the committed SAC model there was made by this command with
-``--warmup 5000`` and otherwise its defaults.
+Outputs go to ``results/agents/<algo>_residual`` (``<algo>_pure`` with ``--pure``) unless
+``--out`` says otherwise. The committed models in ``agents/models/`` were made with
+``--out agents/models/<name>`` (the README gives each command).
 """
 
 import sys
-from pathlib import Path
 
 from heave_gym.cli import main
 
-MODELS = Path(__file__).resolve().parent / "models"
-
 if __name__ == "__main__":
-    args = sys.argv[1:]
-    algo = args[args.index("--algo") + 1] if "--algo" in args else "sac"
-    name = f"{algo}_{'pure' if '--pure' in args else 'residual'}"
-    out = [] if "--out" in args else ["--out", str(MODELS / name)]
-    raise SystemExit(main(["train", *out, *args]))
+    raise SystemExit(main(["train", *sys.argv[1:]]))

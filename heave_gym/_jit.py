@@ -9,8 +9,12 @@ of an array argument of a function with loops or branches keeps an atomic refere
 increment and decrement that numba's pruning cannot pair, ~100 per tick (measured: 1988
 reference-count operations per 20-tick agent step inlined, 560 called; the closed loop 11 %
 faster). ``entry``: the compiled entry points called from Python. All cache to disk, so a
-fresh process compiles nothing twice.
+fresh process compiles nothing twice; :func:`compile_notice` says so once when a process is
+about to compile them.
 """
+
+import sys
+from typing import Any
 
 from numba import njit
 
@@ -19,4 +23,44 @@ tick = njit(cache=True, error_model="numpy")
 entry = njit(cache=True, error_model="numpy")
 entry_parallel = njit(cache=True, error_model="numpy", parallel=True)
 
-__all__ = ["entry", "entry_parallel", "kernel", "tick"]
+__all__ = ["compile_notice", "entry", "entry_parallel", "kernel", "tick"]
+
+#: measured (README, Performance) on a 2-core machine: the first closed-loop entry point a
+#: process compiles takes about 25 s (the per-tick stages it calls are compiled with it), the
+#: other one (serial or threaded) then about 3 s
+COMPILE_SECONDS = {"first": 25, "second": 3}
+_notice = {"given": False}
+
+
+def _cached(dispatcher: Any) -> bool:
+    """Whether numba's on-disk cache holds a compiled version of ``dispatcher`` for its
+    source as it is now (an index whose source stamp matches)."""
+    try:
+        return bool(dispatcher._cache._cache_file._load_index())
+    except Exception:  # numba's cache internals moved: say nothing rather than guess
+        return True
+
+
+def compile_notice(parallel: bool = False) -> None:
+    """Print to stderr, once per process, that the simulation kernels are being compiled,
+    when the cache lacks the closed loop's entry point (``parallel``: the threaded one too)."""
+    from heave_gym import core
+
+    if _notice["given"]:
+        return
+    entries = [core.advance_closed_loop, core.advance_closed_loop_parallel]
+    cached = [_cached(entry) for entry in entries]
+    needed = [not ok for ok, use in zip(cached, (True, parallel), strict=True) if use]
+    seconds = 0
+    for _ in range(sum(needed)):
+        seconds += COMPILE_SECONDS["second" if any(cached) or seconds else "first"]
+    if seconds:
+        _notice["given"] = True
+        print(f"heave-gym: compiling the simulation kernels, about {seconds} s, once per "
+              "install (later runs load them from the cache)",
+              file=sys.stderr, flush=True)  # fmt: skip
+
+
+def quiet_compile_notice() -> None:
+    """No notice in this process (a worker whose parent has given it)."""
+    _notice["given"] = True

@@ -12,7 +12,8 @@
   training the validation split, ``evaluate`` the held-out test split: three disjoint ranges
   (:data:`heave_gym.evaluation.SPLITS`).
 
-Hyperparameters come from ``agents/hyperparams/<algo>.yml`` in the RL Baselines3 Zoo layout.
+Hyperparameters come from ``heave_gym/hyperparams/<algo>.yml`` (package data) in the RL
+Baselines3 Zoo layout.
 A trained model is ``<out>/model.zip`` with ``<out>/model.json`` beside it: the algorithm,
 the environment arguments and the spaces, which ``evaluate`` checks before it runs anything.
 """
@@ -22,7 +23,9 @@ from __future__ import annotations
 import csv
 import io
 import json
+import sys
 import time
+import warnings
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
@@ -30,17 +33,18 @@ from typing import Any
 
 import numpy as np
 import yaml
+from tqdm import tqdm
 
 from heave_gym import __version__
 from heave_gym.config import Config
-from heave_gym.evaluation import evaluate_policy, split_seeds
-from heave_gym.io import write_json, write_text
+from heave_gym.evaluation import episode_steps, evaluate_policy, split_seeds
+from heave_gym.io import write_atomic, write_json, write_text
 
 __all__ = ["ALGOS", "ModelError", "load_hyperparams", "load_model", "train"]
 
 ALGOS = ("sac", "td3", "ppo")
 ENV_ID = "HeaveComp-v0"
-DEFAULT_HYPERPARAMS = Path(__file__).resolve().parents[1] / "agents" / "hyperparams"
+DEFAULT_HYPERPARAMS = Path(__file__).resolve().parent / "hyperparams"
 ENV_ARGS = ("residual_mode", "residual_scale", "classical", "sea_state", "randomize")
 
 
@@ -119,7 +123,7 @@ def zero_last_layer(model: Any) -> None:
 def _callbacks(
     model: Any, out: Path, eval_freq: int, eval_seeds: int, warmup: int, ckpt: int, env_kwargs: dict
 ) -> list:
-    from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
+    from stable_baselines3.common.callbacks import BaseCallback
 
     class Warmup(BaseCallback):
         """Critic warm-up: the actor's optimiser skips its steps for the first ``warmup``
@@ -152,7 +156,7 @@ def _callbacks(
                 _write_curve(out / "curve.csv", self.rows)
                 if rms < self.best:
                     self.best = rms
-                    self.model.save(out / "best_model.zip")
+                    save_model(self.model, out / "best_model.zip")
             return True
 
     calls: list = [Validation()]
@@ -161,9 +165,75 @@ def _callbacks(
     if warmup > 0:
         calls.append(Warmup())
     if ckpt > 0:
-        calls.append(CheckpointCallback(max(1, ckpt // model.n_envs), str(out / "checkpoints"),
-                                        name_prefix="model", save_replay_buffer=True))  # fmt: skip
+        calls.append(_checkpoint(out, ckpt))
     return calls
+
+
+def _checkpoint(out: Path, ckpt: int) -> Any:
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Checkpoint(BaseCallback):
+        """Every ``ckpt`` steps: ``checkpoints/model_<n>_steps.zip`` and, off-policy, the
+        collected part of the replay buffer beside it (``model_replay_buffer_<n>_steps.pkl``,
+        the names stable-baselines3's CheckpointCallback uses)."""
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.next = ckpt
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps >= self.next:
+                self.next = self.num_timesteps + ckpt
+                stem = out / "checkpoints" / f"model_{self.num_timesteps}_steps"
+                save_model(self.model, stem.with_suffix(".zip"))
+                if hasattr(self.model, "replay_buffer"):
+                    name = f"model_replay_buffer_{self.num_timesteps}_steps.pkl"
+                    save_replay_buffer(self.model, stem.with_name(name))
+            return True
+
+    return Checkpoint()
+
+
+def save_model(model: Any, path: Path) -> Path:
+    """``model.save`` to ``path`` atomically."""
+    return write_atomic(path, lambda tmp: model.save(tmp))
+
+
+_BUFFER_ARRAYS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
+
+
+def save_replay_buffer(model: Any, path: Path) -> Path:
+    """The replay buffer's collected rows only, atomically (stable-baselines3 pickles the
+    whole preallocated buffer: ~77 MB for the SAC defaults however few steps were taken);
+    :func:`load_replay_buffer` restores the full capacity."""
+    buf = model.replay_buffer
+    size, rows = buf.buffer_size, buf.buffer_size if buf.full else max(buf.pos, 1)
+    arrays = {n: a for n in _BUFFER_ARRAYS if isinstance(a := getattr(buf, n, None), np.ndarray)}
+    try:
+        for name, array in arrays.items():
+            setattr(buf, name, array[:rows])
+        buf.buffer_size = rows
+        return write_atomic(path, lambda tmp: model.save_replay_buffer(tmp))
+    finally:
+        for name, array in arrays.items():
+            setattr(buf, name, array)
+        buf.buffer_size = size
+
+
+def load_replay_buffer(model: Any, path: Path) -> None:
+    """Load a buffer saved by :func:`save_replay_buffer` into ``model`` at the model's own
+    capacity (the rows beyond the collected ones zero, as in a fresh buffer)."""
+    size = model.replay_buffer.buffer_size
+    model.load_replay_buffer(str(path))
+    buf = model.replay_buffer
+    if buf.buffer_size < size and not buf.full:
+        for name in _BUFFER_ARRAYS:
+            array = getattr(buf, name, None)
+            if isinstance(array, np.ndarray):
+                grown = np.zeros((size, *array.shape[1:]), array.dtype)
+                grown[: len(array)] = array
+                setattr(buf, name, grown)
+        buf.buffer_size = size
 
 
 def _write_curve(path: Path, rows: list[tuple[int, float, float]]) -> None:
@@ -234,7 +304,7 @@ def train(
         if hasattr(model, "replay_buffer"):
             if buffer is None:
                 raise ModelError(f"{resume}: no replay buffer beside the checkpoint")
-            model.load_replay_buffer(str(buffer))
+            load_replay_buffer(model, buffer)
     else:
         kw = _kwargs(algo, hp, env.action_space.shape[0])
         model = cls(hp["policy"], env, seed=seed, tensorboard_log=str(out / "tb"), **kw)
@@ -242,11 +312,13 @@ def train(
     calls = _callbacks(model, out, eval_freq, eval_seeds, warmup, checkpoint_freq, env_kwargs)
     start = time.time()
     remaining = max(0, steps - model.num_timesteps)
-    model.learn(remaining, callback=calls, progress_bar=progress,
-                reset_num_timesteps=resume is None, tb_log_name=algo)  # fmt: skip
-    model.save(out / "model.zip")
+    with warnings.catch_warnings():  # tqdm calls its rich bar (SB3's) experimental
+        warnings.filterwarnings("ignore", message="rich is experimental")
+        model.learn(remaining, callback=calls, progress_bar=progress,
+                    reset_num_timesteps=resume is None, tb_log_name=algo)  # fmt: skip
+    save_model(model, out / "model.zip")
     if hasattr(model, "replay_buffer"):  # resumable from the final model too
-        model.save_replay_buffer(str(out / "replay_buffer.pkl"))
+        save_replay_buffer(model, out / "replay_buffer.pkl")
     meta = {"algo": algo, "env_id": ENV_ID, "env_kwargs": env_kwargs, "hyperparams": hp,
             "timesteps": int(model.num_timesteps), "seed": seed,
             "train_seconds": time.time() - start,
@@ -346,10 +418,12 @@ def evaluate(
     duration: float | None = None,
     pure_path: Path | None = None,
     env_overrides: dict[str, Any] | None = None,
+    progress: bool = False,
 ) -> dict[str, Any]:
     """Classical, residual agent, pure-RL agent (``pure_path``) and passive side by side on
     the held-out seeds of each sea state, with the benchmark's metrics (mean and 95 % CI);
-    writes summary.json, summary.md and plots into ``out``."""
+    writes summary.json, summary.md and plots into ``out``. ``progress``: a bar of
+    environment steps on stderr."""
     from heave_gym import plots
     from heave_gym.benchmark import Run, aggregate, summary_markdown, write_summary
     from heave_gym.env import make_config
@@ -373,14 +447,19 @@ def evaluate(
         agents["pure_rl"] = (policy_fn(pure), pure_kwargs)
     records: dict[str, dict[str, Any]] = {}
     traces: dict[str, dict[str, np.ndarray]] = {}
-    for preset in presets:
-        traces[preset] = {}
-        for name, (policy, kw) in agents.items():
-            results = evaluate_policy(config, policy, preset, seeds, duration=duration,
-                                      keep_trace=True, **kw)  # fmt: skip
-            for res in results:
-                records[Run("eval", preset, name, res.episode.seed).key] = {"metrics": res.metrics}
-            traces[preset][name] = results[0].trace
+    n_steps = episode_steps(config, duration)
+    bar = tqdm(total=len(presets) * len(agents) * len(seeds) * n_steps, unit="env-step",
+               unit_scale=True, desc="evaluate", disable=not progress, file=sys.stderr)  # fmt: skip
+    with bar:
+        for preset in presets:
+            traces[preset] = {}
+            for name, (policy, kw) in agents.items():
+                results = evaluate_policy(config, policy, preset, seeds, duration=duration,
+                                          keep_trace=True, tick=bar.update, **kw)  # fmt: skip
+                for res in results:
+                    key = Run("eval", preset, name, res.episode.seed).key
+                    records[key] = {"metrics": res.metrics}
+                traces[preset][name] = results[0].trace
     names = list(agents)
     table = aggregate(records, "eval", presets, names, seeds)
     summary = {"model": str(model_path), "pure_model": str(pure_path) if pure_path else None,

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from heave_gym import __version__
+from heave_gym._jit import quiet_compile_notice
 from heave_gym.config import Config, load_config
 from heave_gym.controller import ABLATIONS, pack_controller
 from heave_gym.evaluation import Episode, rollout
@@ -78,10 +79,11 @@ def _work(
     config_path: str | None, job: Job, duration: float, traces: frozenset[str], threads: int
 ) -> list[tuple[Run, dict[str, float], np.ndarray | None]]:
     """Worker: run one job's episodes in one batch; traces for the runs named in ``traces``."""
-    if threads:
+    if threads:  # a worker process: its parent has said that the kernels compile
         import numba
 
         numba.set_num_threads(threads)
+        quiet_compile_notice()
     config = load_config(config_path, overrides=job.overrides or None)
     episodes = [_episode(config, run) for run in job.runs]
     keep = any(run.key in traces for run in job.runs)
@@ -222,7 +224,8 @@ def _cell(stat: dict[str, Any] | None, digits: int) -> str:
 
 def summary_markdown(results: dict[str, Any], n_seeds: int, duration: float) -> str:
     """One Markdown table per sea state: mean ± 95 % CI over the seeds."""
-    lines = [f"Mean ± 95 % confidence half-width over {n_seeds} held-out wave seeds, "
+    seeds = f"{n_seeds} held-out wave seed{'' if n_seeds == 1 else 's'}"
+    lines = [f"Mean ± 95 % confidence half-width over {seeds}, "
              f"{duration:g} s episodes, metrics after the ramp-in.", ""]  # fmt: skip
     for preset, table in results.items():
         header = "| controller | " + " | ".join(c[0] for c in _COLUMNS) + " |"

@@ -16,6 +16,7 @@ Each command is a ``_add_<name>(subparsers)`` that registers its parser and a
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import math
 import os
 import sys
@@ -28,9 +29,10 @@ import numpy as np
 import yaml
 
 from heave_gym import __version__
+from heave_gym._jit import compile_notice
 from heave_gym.config import Config, ConfigError, load_config
 from heave_gym.controller import ABLATIONS
-from heave_gym.evaluation import split_seeds
+from heave_gym.evaluation import SPLITS, episode_steps, split_seeds
 from heave_gym.io import write_atomic
 from heave_gym.waves import make_base_motion, seastate_summary
 
@@ -40,6 +42,33 @@ if TYPE_CHECKING:
 __all__ = ["build_parser", "main", "plot_seastates", "seastate_table"]
 
 PLOT_DT = 0.01  # s, sampling of the plotted motion (the fastest lab-scale wave is ~2 Hz)
+MAX_SEEDS = min(b - a for a, b in zip(SPLITS.values(), list(SPLITS.values())[1:], strict=False))
+
+
+class UsageError(Exception):
+    """A bad option value found after parsing (it needs the configuration): one line, exit 2."""
+
+
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}" if n == 1 else f"{n} {word}s"
+
+
+def _require(extra: str, *modules: str, why: str = "") -> None:
+    """UsageError naming the extra to install when one of ``modules`` is missing."""
+    missing = [m for m in modules if importlib.util.find_spec(m) is None]
+    if missing:
+        raise UsageError(
+            f"{', '.join(missing)} not installed{why}: pip install 'heave-gym[{extra}]' "
+            f"(from a checkout: pip install -e '.[{extra}]')"
+        )
+
+
+def _checked_steps(config: Config, duration: float | None) -> None:
+    """UsageError naming --duration when it leaves nothing after the ramp-in."""
+    try:
+        episode_steps(config, duration)
+    except ValueError as exc:
+        raise UsageError(f"argument --duration: {str(exc).removeprefix('duration: ')}") from None
 
 
 def _positive_float(text: str) -> float:
@@ -153,8 +182,8 @@ def _add_seastates(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--out",
         type=Path,
-        default=Path("."),
-        help="folder for seastates.png (default: the current one)",
+        default=Path("results/seastates"),
+        help="folder for seastates.png (default results/seastates)",
     )
     p.add_argument("--seed", type=int, default=0, help="wave seed (default 0)")
     p.add_argument(
@@ -207,6 +236,13 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _seed_count(text: str) -> int:
+    value = _positive_int(text)
+    if value > MAX_SEEDS:
+        raise argparse.ArgumentTypeError(f"expected 1..{MAX_SEEDS} seeds (one split), got {text!r}")
+    return value
+
+
 def _floats(text: str) -> list[float]:
     try:
         values = [float(v) for v in text.split(",") if v.strip()]
@@ -227,7 +263,7 @@ def _assignment(text: str) -> tuple[str, object]:
 def _sweep_options(p: argparse.ArgumentParser, seeds: int, out: str) -> None:
     p.add_argument(
         "--seeds",
-        type=_positive_int,
+        type=_seed_count,
         default=seeds,
         help=f"number of held-out wave seeds (the test split 0..N-1; default {seeds})",
     )
@@ -265,20 +301,47 @@ def _sweep_options(p: argparse.ArgumentParser, seeds: int, out: str) -> None:
 def _checked_overrides(args: argparse.Namespace) -> tuple[Config, dict[str, object]]:
     overrides = dict(args.overrides)
     config = load_config(args.config, overrides=overrides or None)
+    _checked_steps(config, args.duration)
     return config, overrides
 
 
 def _progress(args: argparse.Namespace, label: str) -> tuple[Callable[[int, int], None], Callable]:
+    """A bar of runs, opened at the first update (when the total is known)."""
     from tqdm import tqdm
 
-    bar = tqdm(total=0, unit="run", desc=label, disable=args.no_progress, file=sys.stderr)
+    bars: list[tqdm] = []
 
     def update(done: int, total: int) -> None:
-        bar.total = total
-        bar.n = done
-        bar.refresh()
+        if not bars:
+            bars.append(tqdm(total=total, unit="run", desc=label, disable=args.no_progress,
+                             file=sys.stderr))  # fmt: skip
+        bars[0].n = done
+        bars[0].refresh()
 
-    return update, bar.close
+    def close() -> None:
+        for bar in bars:
+            bar.close()
+
+    return update, close
+
+
+#: options that change how a sweep runs or shows, not its numbers (left out of "command")
+_PRESENTATION = {"--no-progress": 0, "--no-plots": 0, "--workers": 1}
+
+
+def _recorded_command(argv: Sequence[str]) -> str:
+    """The command line as it determines the results: ``heave-gym`` and ``argv`` without the
+    presentation options, so the same results record the same command."""
+    words, skip = ["heave-gym"], 0
+    for word in argv:
+        name = word.split("=", 1)[0]
+        if skip:
+            skip -= 1
+        elif name in _PRESENTATION:
+            skip = _PRESENTATION[name] if "=" not in word else 0
+        else:
+            words.append(word)
+    return " ".join(words)
 
 
 def _add_benchmark(sub: argparse._SubParsersAction) -> None:
@@ -286,8 +349,9 @@ def _add_benchmark(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "benchmark", help="benchmark the classical controller and its ablations (main job)",
         description="Run the classical controller, each ablation and the passive case (valves "
-        "closed) on held-out wave seeds; print a table (mean and 95%% CI over seeds) and write "
-        "summary.json, summary.md, per-run JSON and plots into the output folder.",
+        "closed) on held-out wave seeds; print a table (mean and 95 % CI over seeds) and write "
+        "summary.json, summary.md, per-run JSON (runs/), the traces the plots use (traces/) "
+        "and the plots into the output folder.",
     )  # fmt: skip
     p.add_argument(
         "--sea-states",
@@ -311,6 +375,7 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
     from heave_gym.benchmark import Run, aggregate, run_sweep, summary_markdown, write_summary
 
     config, overrides = _checked_overrides(args)
+    compile_notice(parallel=True)
     presets = args.sea_states or [config.waves.preset]
     controllers = list(dict.fromkeys([*args.controllers, "passive"]))
     seeds = split_seeds("test", args.seeds)
@@ -327,17 +392,15 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
         close()
     results = aggregate(records, "default", presets, controllers, seeds)
     markdown = summary_markdown(results, len(seeds), duration)
-    summary = {"command": " ".join(["heave-gym", *args.argv]),
+    summary = {"command": _recorded_command(args.argv),
                "seeds": seeds, "duration": duration, "overrides": overrides,
                "controllers": controllers, "sea_states": presets, "results": results}  # fmt: skip
     write_summary(args.out, summary, markdown)
     print(markdown)
     if not args.no_plots:
         _benchmark_plots(args.out, config, presets, controllers, seeds[0], summary)
-    print(
-        f"wrote {args.out}/ (summary.json, summary.md, runs/, plots) in "
-        f"{time.perf_counter() - start:.0f} s"
-    )
+    made = "summary.json, summary.md, runs/, traces/" + ("" if args.no_plots else ", plots/")
+    print(f"wrote {args.out}/ ({made}) in {time.perf_counter() - start:.0f} s")
     return 0
 
 
@@ -414,6 +477,7 @@ def _cmd_operability(args: argparse.Namespace) -> int:
     config, overrides = _checked_overrides(args)
     seeds = split_seeds("test", args.seeds)
     duration = args.duration or config.sim.episode_duration
+    compile_notice(parallel=True)
     cells = {f"hs{hs:g}_t{t1:g}": _cell_overrides(hs, t1, args.envelope, overrides)
              for hs in args.hs for t1 in args.t1}  # fmt: skip
     for cell in cells.values():
@@ -441,7 +505,7 @@ def _cmd_operability(args: argparse.Namespace) -> int:
 
 
 def _operability_markdown(grid: dict) -> str:
-    lines = [f"Classical controller, mean over {len(grid['seeds'])} held-out seeds, "
+    lines = [f"Classical controller, mean over {_plural(len(grid['seeds']), 'held-out seed')}, "
              f"{grid['duration']:g} s, envelope {grid['envelope']}: compensation ratio / "
              "smallest joint margin / valve saturation.", ""]  # fmt: skip
     lines += ["| Hs (m) \\ T1 (s) | " + " | ".join(f"{t:g}" for t in grid["t1"]) + " |",
@@ -483,9 +547,10 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "train", help="train a residual RL agent on top of the classical controller",
         description="Train SAC (default), TD3 or PPO with stable-baselines3 on HeaveComp-v0; "
-        "hyperparameters from agents/hyperparams/<algo>.yml (RL Zoo layout). Progress bar, "
-        "TensorBoard logs (<out>/tb), checkpoints with the replay buffer, validation-seed "
-        "evaluation (<out>/curve.csv); resumable with --resume.",
+        "hyperparameters from heave_gym/hyperparams/<algo>.yml (RL Zoo layout; --hyperparams "
+        "for your own). Progress bar, TensorBoard logs (<out>/tb), checkpoints with the "
+        "replay buffer, validation-seed evaluation (<out>/curve.csv, best_model.zip); "
+        "resumable with --resume. Needs the rl extra: pip install 'heave-gym[rl]'.",
     )  # fmt: skip
     p.add_argument("--algo", choices=ALGOS, default="sac", help="algorithm (default sac)")
     p.add_argument(
@@ -530,8 +595,8 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--out",
         type=Path,
-        default=Path("results/agents/sac"),
-        help="output folder (default results/agents/sac)",
+        default=None,
+        help="output folder (default results/agents/<algo>_residual, <algo>_pure with --pure)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     _env_options(p)  # fmt: skip
@@ -550,11 +615,15 @@ def _env_kwargs(args: argparse.Namespace, train: bool) -> dict[str, object]:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
+    _require("rl", "stable_baselines3", "torch")
+    if not args.no_progress:
+        _require("rl", "rich", why=" (the progress bar needs it; or --no-progress)")
     from heave_gym.agents import ModelError, train
 
     kw = _env_kwargs(args, train=True) | {"sea_state": args.sea_states}
+    out = args.out or Path("results/agents") / f"{args.algo}_{'pure' if args.pure else 'residual'}"
     try:
-        path = train(args.algo, args.out, env_kwargs=kw, total_steps=args.steps, seed=args.seed,
+        path = train(args.algo, out, env_kwargs=kw, total_steps=args.steps, seed=args.seed,
                      hyperparams=args.hyperparams, eval_freq=args.eval_freq,
                      eval_seeds=args.eval_seeds, warmup=args.warmup,
                      checkpoint_freq=args.checkpoint_freq, resume=args.resume,
@@ -562,7 +631,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
     except (ModelError, ValueError) as exc:
         print(f"heave-gym train: error: {exc}", file=sys.stderr)
         return 2
-    print(f"wrote {path} (and model.json, curve.csv, tb/, checkpoints/ beside it)")
+    beside = [p.name + ("/" if p.is_dir() else "") for p in sorted(out.iterdir()) if p != path]
+    print(f"wrote {path} (and {', '.join(beside)} beside it)")
     return 0
 
 
@@ -572,7 +642,8 @@ def _add_evaluate(sub: argparse._SubParsersAction) -> None:
         "evaluate", help="compare a trained agent with the classical controller",
         description="Evaluate a trained residual agent beside the classical controller, a "
         "pure-RL agent (--pure-model) and the passive case on held-out wave seeds: the "
-        "benchmark's metrics and table, mean and 95%% CI, per sea state.",
+        "benchmark's metrics and table, mean and 95 % CI, per sea state. Needs the rl extra: "
+        "pip install 'heave-gym[rl]'.",
     )  # fmt: skip
     p.add_argument("--model", type=Path, required=True, help="the residual agent's model.zip")
     p.add_argument("--pure-model", type=Path, default=None, help="a pure-RL agent's model.zip")
@@ -584,7 +655,7 @@ def _add_evaluate(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--seeds",
-        type=_positive_int,
+        type=_seed_count,
         default=20,
         help="held-out seeds (test split 0..N-1; default 20)",
     )
@@ -595,27 +666,35 @@ def _add_evaluate(sub: argparse._SubParsersAction) -> None:
         help="episode length in s (default: sim.episode_duration)",
     )
     p.add_argument(
-        "--out", type=Path, default=None, help="output folder (default: <model folder>/evaluation)"
+        "--out",
+        type=Path,
+        default=Path("results/evaluate"),
+        help="output folder (default results/evaluate)",
     )
     p.add_argument("--randomize", choices=["on", "off"], default=None,
                    help="domain randomisation (default: as trained)")  # fmt: skip
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_evaluate)
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
+    _require("rl", "stable_baselines3", "torch")
     from heave_gym.agents import ModelError, evaluate
+    from heave_gym.env import make_config
 
+    _checked_steps(make_config(None, {}), args.duration)
     overrides = {} if args.randomize is None else {"randomize": args.randomize == "on"}
-    out = args.out or args.model.parent / "evaluation"
+    out = args.out
     try:
         summary = evaluate(args.model, out, presets=args.sea_states, n_seeds=args.seeds,
                            duration=args.duration, pure_path=args.pure_model,
-                           env_overrides=overrides)  # fmt: skip
+                           env_overrides=overrides, progress=not args.no_progress)  # fmt: skip
     except ModelError as exc:
         print(f"heave-gym evaluate: error: {exc}", file=sys.stderr)
         return 2
     print((out / "summary.md").read_text())
-    print(f"wrote {out}/ (summary.json, summary.md, plots) for {len(summary['seeds'])} seeds")
+    seeds = _plural(len(summary["seeds"]), "seed")
+    print(f"wrote {out}/ (summary.json, summary.md, plots) for {seeds}")
     return 0
 
 
@@ -647,6 +726,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     args.argv = argv
     try:
         return args.func(args)
-    except ConfigError as exc:
+    except (ConfigError, UsageError) as exc:
         print(f"heave-gym {args.command}: error: {exc}", file=sys.stderr)
         return 2

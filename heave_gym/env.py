@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections import deque
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -119,13 +120,19 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
     | classical      | None    | False: the action is the whole command (pure RL)          |
     | sea_state      | None    | "calm", "moderate", "rough", or a list: one per episode   |
     | randomize      | None    | domain randomisation on/off (``env.randomize.enabled``)   |
-    | render_mode    | None    | "rgb_array" or "human"                                    |
+    | render_mode    | None    | "rgb_array" or "human" (a side view, below)               |
     | **overrides    |         | parameters by key, ``__`` for dots: ``sim__dt_agent=0.04`` |
 
     ``reset(seed=s)`` seeds ``self.np_random``, from which each episode draws its wave seed
     (from 100000 up: held-out evaluation seeds lie below). ``options``: ``{"wave_seed": k}``
     fixes the episode seed (waves, sensor noise and randomisation), ``{"sea_state": name}``
     the sea state of that episode. ``env.unwrapped.dt`` is the agent period in seconds.
+
+    ## Rendering
+
+    One frame per agent step: ``metadata["render_fps"]`` is 1 / ``sim.dt_agent`` for each
+    instance (50 by default), and ``"human"`` mode shows the frames in a matplotlib window at
+    that rate, i.e. in real time (a no-op with one warning where no window can be opened).
 
     ## Version History
 
@@ -157,6 +164,9 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
         self.action_space = self.batch.task.action_space
         self.observation_space = self.batch.task.observation_space
         self.dt = self.batch.dt
+        # one frame per agent step: real time in human mode, the rate a video of it plays at
+        self.metadata = {**type(self).metadata, "render_fps": 1.0 / self.dt}
+        self._next_frame = 0.0  # perf_counter time at which human mode shows the next frame
         trace = max(1, round(self.config.env.render_trace / self.dt))
         self._trace: deque[np.ndarray] = deque(maxlen=trace)
         self._renderer: Any = None
@@ -212,9 +222,19 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
             np.array(self._trace).reshape(-1, 2), t,
         )  # fmt: skip
         if self.render_mode == "human":
+            self._pace()
             self._renderer.show(frame)
             return None
         return frame
+
+    def _pace(self) -> None:
+        """Hold human mode to ``render_fps`` frames per wall-clock second (real time): wait
+        for this frame's slot while a window shows the frames."""
+        now = time.perf_counter()
+        if self._renderer.showing and now < self._next_frame:
+            time.sleep(self._next_frame - now)
+            now = self._next_frame
+        self._next_frame = now + 1.0 / self.metadata["render_fps"]
 
     def close(self) -> None:
         if self._renderer is not None:

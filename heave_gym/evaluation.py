@@ -27,6 +27,7 @@ __all__ = [
     "Episode",
     "EpisodeResult",
     "Recorder",
+    "episode_steps",
     "evaluate_policy",
     "rollout",
     "split_seeds",
@@ -49,6 +50,19 @@ def split_seeds(split: str, n: int) -> list[int]:
     if not 0 < n <= 10_000:
         raise ValueError(f"n: expected 1..10000 seeds, got {n}")
     return list(range(SPLITS[split], SPLITS[split] + n))
+
+
+def episode_steps(config: Config, duration: float | None) -> int:
+    """Agent steps in an episode of ``duration`` s (default ``sim.episode_duration``); a
+    ValueError naming ``duration`` when nothing is left after the ramp-in to measure."""
+    duration = config.sim.episode_duration if duration is None else duration
+    n_steps = round(duration / config.sim.dt_agent)
+    if n_steps * config.sim.dt_agent <= config.waves.ramp_time:
+        raise ValueError(
+            f"duration: {duration:g} s leaves nothing after the ramp-in "
+            f"(waves.ramp_time = {config.waves.ramp_time:g} s)"
+        )
+    return n_steps
 
 
 @dataclass(frozen=True)
@@ -145,14 +159,15 @@ def evaluate_policy(
     *,
     duration: float | None = None,
     keep_trace: bool = False,
+    tick: Callable[[int], None] | None = None,
     **env_kwargs: Any,
 ) -> list[EpisodeResult]:
     """Episodes of ``policy`` (observations (N, n_obs) → actions (N, n_act)) in the
     environment on sea state ``preset`` and wave ``seeds``, all in one batch, with the
     metrics of :func:`rollout` (``env_kwargs``: residual_mode, classical, randomize, ...).
-    A zero policy gives the classical controller's numbers exactly."""
-    duration = config.sim.episode_duration if duration is None else duration
-    n_steps = round(duration / config.sim.dt_agent)
+    A zero policy gives the classical controller's numbers exactly. ``tick(n)`` is called
+    after every agent step of the n environments (progress)."""
+    n_steps = episode_steps(config, duration)
     batch = EnvBatch(config, len(seeds), **env_kwargs)
     unused = np.random.default_rng(0)  # the options fix every seed
     for i, seed in enumerate(seeds):
@@ -162,6 +177,8 @@ def evaluate_policy(
     for k in range(n_steps):
         obs, *_ = batch.step(np.asarray(policy(obs), dtype=np.float64).reshape(len(seeds), -1))
         rec.record(k, batch.last_log, batch.sim)
+        if tick is not None:
+            tick(len(seeds))
     cp = batch.sim.cp[0]
     return [EpisodeResult(Episode(preset, int(s), cp), rec.metrics(i), rec.trace[i])
             for i, s in enumerate(seeds)]  # fmt: skip
@@ -184,13 +201,7 @@ def rollout(
     ``plant``: the plant's parameters when they differ from the controller's nominal model
     ``config`` (mechanics and hydraulics; waves, sensors and rates come from ``config``).
     """
-    duration = config.sim.episode_duration if duration is None else duration
-    n_steps = round(duration / config.sim.dt_agent)
-    if n_steps * config.sim.dt_agent <= config.waves.ramp_time:
-        raise ValueError(
-            f"duration: {duration} s leaves nothing after the ramp-in "
-            f"(waves.ramp_time = {config.waves.ramp_time} s)"
-        )
+    n_steps = episode_steps(config, duration)
     results: list[EpisodeResult] = []
     for start in range(0, len(episodes), batch):
         chunk = episodes[start : start + batch]

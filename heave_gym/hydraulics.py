@@ -24,8 +24,8 @@ Model (the right-hand sides the integrator and the stiff reference solver share)
   over the first δ_c of penetration and which only push (no sticking force).
 
 Eigenvalue bounds (why each parameter is explicit-stable at the fixed RK4 step dt_phys; RK4's
-real-axis limit is |λ| dt ≈ 2.8, the project keeps every |λ| dt < 2, see :func:`eigenvalue_bounds`,
-tested from the default parameters):
+real-axis limit is |λ| dt ≈ 2.8, the project keeps every estimate below |λ| dt = 1.5 and the
+true eigenvalues below 2, see :func:`eigenvalue_bounds`, tested from the default parameters):
 
 - spool: |λ| = ω_v (ζ_v ≤ 1);
 - chamber pressure relaxation: |λ| ≤ β / min(V_A0, V_B0) · (K/√p_tr + max(G_rel, G_cav) + C_L),

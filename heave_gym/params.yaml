@@ -5,7 +5,7 @@
 # Floats with exponents need a dot (1.0e-4): YAML 1.1 reads 1e-4 as a string.
 
 sim:
-  dt_phys: {value: 3.3333333333333335e-4, unit: s, source: "assumed: fixed RK4 step, 3 per controller tick: |lambda| dt_phys <= 1.8 for the fastest hydraulic mode (hydraulics.py), error vs Radau 1e-4 mm (tests/test_accuracy.py)", gt: 0.0, max: 0.01}
+  dt_phys: {value: 3.3333333333333335e-4, unit: s, source: "assumed: fixed RK4 step, 3 per controller tick: |lambda| dt_phys < 1.5 for the fastest hydraulic mode (1.44, hydraulics.eigenvalue_bounds), error vs Radau 1e-4 mm (tests/test_accuracy.py)", gt: 0.0, max: 0.01}
   dt_ctrl: {value: 1.0e-3, unit: s, source: "assumed: 1 kHz controller, as usual for servo-hydraulic motion control", gt: 0.0, max: 0.1}
   dt_agent: {value: 0.02, unit: s, source: "assumed: 50 Hz agent period (DESIGN.md)", gt: 0.0, max: 1.0}
   episode_duration: {value: 60.0, unit: s, source: "assumed: long enough for many wave periods at lab scale", gt: 0.0}

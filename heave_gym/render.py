@@ -504,6 +504,11 @@ class Renderer:
         )
         return None
 
+    @property
+    def showing(self) -> bool:
+        """Whether a window shows the frames (human mode with a display)."""
+        return self._window is not None
+
     def show(self, frame: np.ndarray) -> None:
         """Display ``frame`` (from :meth:`frame`) in a matplotlib window, opened on first use
         and reopened if closed; a no-op (one RuntimeWarning) when no window can be opened."""

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from heave_gym import core
+from heave_gym._jit import compile_notice
 from heave_gym.config import Config, steps_per
 from heave_gym.controller import (
     N_CS,
@@ -69,6 +70,7 @@ class Simulation:
         self.config = config
         self.plant = Plant(config, n_envs, mech=plant_mech, hyd=plant_hyd)
         self.n_envs = n = self.plant.n_envs
+        compile_notice(parallel=n > 1)
         self.dt_ctrl = self.plant.dt_ctrl
         self.ticks_per_agent = steps_per(
             config.sim.dt_agent, config.sim.dt_ctrl, "sim.dt_agent", "sim.dt_ctrl"

@@ -73,7 +73,7 @@ def candidates() -> dict[str, Candidate]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=1000, help="env-steps per timing (about)")
     parser.add_argument("--repeats", type=int, default=15, help="interleaved repeats")
     args = parser.parse_args()

@@ -11,7 +11,7 @@ Measured in one run (medians of several repeats, numba warmed up first):
    kernel on all numba threads, then on one; aggregate and per env; the same waves in every
    env), each without and with the per-chunk base-motion table of
    :class:`heave_gym.waves.BaseMotionStream`.
-2. Accuracy-matched comparison (DESIGN.md "Integrator"): a tight Radau solution is the
+2. Accuracy-matched comparison: a tight Radau solution is the
    reference; the RK4 core's largest tool-point and chamber-pressure errors against it set the
    target; for each solve_ivp method the loosest rtol (half decades) meeting both is timed on the
    same window (the right-hand side is the compiled :func:`heave_gym.core.rhs`, called from
@@ -347,7 +347,7 @@ def report_ivp(
 
 
 def main(argv: list[str]) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="shorter runs, fewer repeats")
     parser.add_argument("--cold", action="store_true", help="also time a compile from scratch")
     args = parser.parse_args(argv)

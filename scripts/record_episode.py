@@ -1,11 +1,12 @@
-"""Record one episode of the classical controller as an animated GIF (docs/episode.gif).
+"""Record one episode of the classical controller as an animated GIF and its last frame.
 
 ``python scripts/record_episode.py [--preset moderate] [--seed 0] [--duration 20] [--fps 25]
-[--out docs/episode.gif] [--frame docs/episode_frame.png]``: runs the closed loop with
-:class:`heave_gym.simulation.Simulation` (no residual), draws a frame with
-:class:`heave_gym.render.Renderer` every 1/fps s of simulated time, and writes the GIF (and the
-last frame as a PNG) atomically. The GIF has one palette and stores in each frame only the
-pixels that changed (the others transparent), about 2.8 MB for the defaults;
+[--out results/episode]``: runs the closed loop with :class:`heave_gym.simulation.Simulation`
+(no residual), draws a frame with :class:`heave_gym.render.Renderer` every 1/fps s of
+simulated time, and writes ``episode.gif`` and the last frame, ``episode_frame.png``, into
+the ``--out`` folder atomically (the README's ``docs/`` pair: ``--out docs``). The GIF has one
+palette and stores in each frame only the pixels that changed (the others transparent), about
+2.8 MB for the defaults;
 ``--width``/``--height``, ``--fps`` and ``--colors`` are the knobs for the file size.
 """
 
@@ -27,7 +28,7 @@ from heave_gym.io import write_atomic
 from heave_gym.render import Renderer
 from heave_gym.simulation import Simulation, start_episode
 
-DOCS = Path(__file__).resolve().parents[1] / "docs"
+OUT = Path("results/episode")
 
 
 def frames(
@@ -100,9 +101,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="episode (wave and sensor) seed")
     parser.add_argument("--duration", type=float, default=20.0, help="simulated seconds")
     parser.add_argument("--fps", type=float, default=25.0, help="GIF frames per simulated s")
-    parser.add_argument("--out", type=Path, default=DOCS / "episode.gif")
-    parser.add_argument("--frame", type=Path, default=DOCS / "episode_frame.png",
-                        help="also save the last frame as PNG")  # fmt: skip
+    parser.add_argument(
+        "--out", type=Path, default=OUT, help=f"folder for episode.gif, episode_frame.png ({OUT})"
+    )
     parser.add_argument("--width", type=int, default=640)
     parser.add_argument("--height", type=int, default=480)
     parser.add_argument("--colors", type=int, default=64, help="GIF palette size, 2..256")
@@ -121,11 +122,12 @@ def main(argv: list[str] | None = None) -> int:
             images.append(encode(frame))
     finally:
         renderer.close()
-    save_gif(args.out, images, encode.transparent, every * dt * 1000.0)
-    print(f"{args.out}: {len(images)} frames, {args.out.stat().st_size / 1e6:.2f} MB")
+    gif, png = args.out / "episode.gif", args.out / "episode_frame.png"
+    save_gif(gif, images, encode.transparent, every * dt * 1000.0)
+    print(f"{gif}: {len(images)} frames, {gif.stat().st_size / 1e6:.2f} MB")
     final = Image.fromarray(frame)
-    write_atomic(args.frame, lambda tmp: final.save(tmp, format="PNG"))
-    print(f"{args.frame}: frame at t = {args.duration:g} s")
+    write_atomic(png, lambda tmp: final.save(tmp, format="PNG"))
+    print(f"{png}: frame at t = {args.duration:g} s")
     return 0
 
 

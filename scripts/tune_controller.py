@@ -14,9 +14,10 @@ later compared on. Stages:
 3. K_p and k_0 again around the stage-2 optimum.
 
 Candidates whose smallest joint margin falls below ``--margin`` (fraction of the joint range)
-are infeasible. The script writes ``baselines/results/tuning/tuning.json`` and ``tuning.md``
-(every candidate's score) and prints the winner as parameter-file lines; the default
-``params.yaml`` carries them, and ``tests/test_controller.py`` checks that it does.
+are infeasible. The script writes ``tuning.json`` and ``tuning.md`` (every candidate's score)
+into ``--out`` (default ``results/tuning``) and prints the winner as parameter-file lines; the
+default ``params.yaml`` carries them, and ``tests/test_controller.py`` checks that it does. The
+committed table was made with ``--out baselines/results/tuning``.
 
     python scripts/tune_controller.py            # ~2-4 min on 2 cores
 """
@@ -41,7 +42,7 @@ from heave_gym.hydraulics import AREA_A, K_VALVE, P_SUPPLY
 from heave_gym.io import write_json, write_text
 from heave_gym.plant import Plant
 
-OUT = Path(__file__).resolve().parents[1] / "baselines" / "results" / "tuning"
+OUT = Path("results/tuning")
 PRESETS = ("moderate", "rough")
 STAGE1 = {"kp": [2.0, 3.0, 5.0, 8.0], "kd": [0.0, 0.3], "k0": [0.25, 0.5, 1.0]}
 STAGE2 = {"g": [0.0, 0.03, 0.1, 0.2, 0.4], "T": [0.05, 0.2, 1.0]}
@@ -173,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, default=4, help="training seeds per sea state")
     parser.add_argument("--duration", type=float, default=30.0, help="episode length, s")
     parser.add_argument("--margin", type=float, default=0.05, help="smallest joint margin")
-    parser.add_argument("--out", type=Path, default=OUT, help="output folder")
+    parser.add_argument("--out", type=Path, default=OUT, help=f"output folder (default {OUT})")
     args = parser.parse_args(argv)
     config = heave_gym.load_config()
     seeds = split_seeds("train", args.seeds)

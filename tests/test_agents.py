@@ -17,8 +17,8 @@ from heave_gym.cli import main
 
 pytest.importorskip("stable_baselines3")
 
-FAST = ["--steps", "300", "--eval-freq", "200", "--eval-seeds", "1", "--no-progress",
-        "--checkpoint-freq", "200"]  # fmt: skip
+# progress bar on (the default a user gets): it needs tqdm and rich from the rl extra
+FAST = ["--steps", "300", "--eval-freq", "200", "--eval-seeds", "1", "--checkpoint-freq", "200"]
 
 
 @pytest.fixture(scope="module")
@@ -37,6 +37,22 @@ def test_train_writes_model_metadata_curve_and_checkpoints(trained: Path) -> Non
     assert rows.shape[0] >= 2 and np.all(rows[:, 1] > 0)
     assert list((trained / "checkpoints").glob("model_replay_buffer_*_steps.pkl"))
     assert list((trained / "tb").iterdir())
+
+
+def test_saved_replay_buffers_hold_what_was_collected(trained: Path) -> None:
+    """The pickles hold the collected rows only; loading restores the model's capacity."""
+    from stable_baselines3.common.save_util import load_from_pkl
+
+    capacity = agents.load_hyperparams("sac")["buffer_size"] // 4  # rows of n_envs = 4
+    saved = load_from_pkl(trained / "replay_buffer.pkl")
+    assert saved.observations.shape[0] == saved.pos == saved.buffer_size < capacity
+    assert saved.pos * 4 >= 300  # every transition of the 300 steps is there
+    model = agents.load_model(trained / "model.zip")
+    agents.load_replay_buffer(model, trained / "replay_buffer.pkl")
+    buf = model.replay_buffer
+    assert buf.buffer_size == buf.observations.shape[0] == capacity and buf.pos == saved.pos
+    np.testing.assert_array_equal(buf.observations[: saved.pos], saved.observations)
+    np.testing.assert_array_equal(buf.observations[saved.pos :], 0.0)
 
 
 def test_residual_starts_as_the_classical_controller(tmp_path: Path) -> None:

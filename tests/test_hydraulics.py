@@ -308,7 +308,7 @@ def _rig_jacobian(y, row, mass):
 
 @pytest.mark.parametrize("cyl", [0, 1, 2])
 def test_eigenvalues_fit_the_fixed_step(cyl):
-    """Each |λ| estimate × dt_phys < 2, and they bound the rig's true eigenvalues."""
+    """Each |λ| estimate × dt_phys < 1.5, and they bound the rig's true eigenvalues (< 2)."""
     row, mass = ROWS[cyl], CFG.hydraulics.check.min_reflected_mass[cyl]
     bounds = hy.eigenvalue_bounds(row, mass)
     assert max(bounds.values()) * DT < 1.5

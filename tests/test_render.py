@@ -3,6 +3,7 @@
 import gc
 import warnings
 import weakref
+from types import SimpleNamespace
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -136,3 +137,41 @@ def test_many_renderers_leak_no_figures(config, arm):
     gc.collect()
     assert plt.get_fignums() == before
     assert all(ref() is None for ref in refs)
+
+
+def test_render_fps_follows_the_agent_period_per_instance():
+    import gymnasium as gym
+
+    import heave_gym.env
+
+    slow = gym.make("HeaveComp-v0", sim__dt_agent=0.04)
+    default = gym.make("HeaveComp-v0")
+    assert slow.metadata["render_fps"] == pytest.approx(25.0)
+    assert default.metadata["render_fps"] == pytest.approx(1.0 / default.unwrapped.dt) == 50.0
+    assert heave_gym.env.HeaveCompEnv.metadata["render_fps"] == 50  # the class is untouched
+
+
+def test_human_mode_shows_frames_at_render_fps(monkeypatch):
+    """With a window, each frame waits for its slot: frames 1 / render_fps apart in wall time,
+    however fast the simulation runs (a fake clock: the simulation takes no time)."""
+    import gymnasium as gym
+
+    import heave_gym.env
+
+    clock = {"t": 100.0}
+    shown = []
+
+    def sleep(seconds: float) -> None:
+        clock["t"] += seconds
+
+    fake = SimpleNamespace(perf_counter=lambda: clock["t"], sleep=sleep)
+    monkeypatch.setattr(heave_gym.env, "time", fake)
+    monkeypatch.setattr(Renderer, "showing", property(lambda self: True))
+    monkeypatch.setattr(Renderer, "show", lambda self, frame: shown.append(clock["t"]))
+    env = gym.make("HeaveComp-v0", render_mode="human", sim__dt_agent=0.04)
+    env.reset(seed=0)
+    for _ in range(5):
+        env.step(np.zeros(env.action_space.shape))
+    env.close()
+    assert len(shown) == 6  # reset and five steps
+    np.testing.assert_allclose(np.diff(shown), 0.04)

@@ -1,0 +1,131 @@
+"""The command line as a new user meets it: one-line errors for bad options and missing
+extras, progress bars that open with their total, the compile notice, recorded commands."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+
+from heave_gym import _jit, cli
+from heave_gym.cli import main
+
+SMALL = ["--seeds", "1", "--duration", "6", "--workers", "1"]
+
+
+def _one_line_error(capsys: pytest.CaptureFixture, code: int, *needles: str) -> str:
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1, err
+    assert "Traceback" not in err and all(n in err for n in needles), err
+    return err
+
+
+@pytest.mark.parametrize("command", ["benchmark", "operability", "evaluate"])
+def test_a_duration_within_the_ramp_in_names_the_option(command, tmp_path, capsys) -> None:
+    extra = ["--model", str(tmp_path / "m.zip")] if command == "evaluate" else []
+    code = main([command, *extra, "--duration", "5", "--out", str(tmp_path)])
+    _one_line_error(capsys, code, "--duration", "ramp-in")
+    assert not list(tmp_path.iterdir())  # found before any work
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["benchmark", "--seeds", "0"], "--seeds"),
+        (["benchmark", "--seeds", "20000"], "--seeds"),
+        (["benchmark", "--controllers", "nope"], "--controllers"),
+        (["benchmark", "--sea-states", "stormy"], "--sea-states"),
+        (["evaluate", "--model", "m.zip", "--seeds", "0"], "--seeds"),
+        (["train", "--sea-states", ""], "--sea-states"),
+        (["operability", "--hs", "0"], "--hs"),
+    ],
+)
+def test_bad_option_values_give_one_argparse_line(args, needle, capsys) -> None:
+    with pytest.raises(SystemExit) as exit_:
+        main(args)
+    _one_line_error(capsys, exit_.value.code, needle)
+
+
+@pytest.mark.parametrize("command", [["train"], ["evaluate", "--model", "m.zip"]])
+def test_a_missing_extra_names_it(command, monkeypatch, capsys) -> None:
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "torch" else real(name, *a))  # fmt: skip
+    _one_line_error(capsys, main(command), "torch", "pip install 'heave-gym[rl]'")
+
+
+def test_the_progress_bar_needs_rich_or_no_progress(monkeypatch, capsys) -> None:
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "rich" else real(name, *a))  # fmt: skip
+    _one_line_error(capsys, main(["train"]), "rich", "--no-progress")
+
+
+def test_benchmark_progress_opens_with_its_total(tmp_path, capsys) -> None:
+    code = main(["benchmark", *SMALL, "--controllers", "classical", "--no-plots",
+                 "--out", str(tmp_path)])  # fmt: skip
+    captured = capsys.readouterr()
+    assert code == 0
+    assert "benchmark:" in captured.err and "/2 [" in captured.err  # classical + passive
+    assert "0run [" not in captured.err  # no empty bar before the total is known
+    assert "plots" not in captured.out.splitlines()[-1]  # --no-plots: none reported
+    assert not (tmp_path / "plots").exists()
+    assert json.loads((tmp_path / "summary.json").read_text())["command"] == (
+        f"heave-gym benchmark --seeds 1 --duration 6 --controllers classical --out {tmp_path}"
+    )
+
+
+def test_the_recorded_command_leaves_out_presentation_options() -> None:
+    assert cli._recorded_command(["benchmark", "--workers", "3", "--no-progress", "--seeds",
+                                  "2", "--workers=1", "--no-plots"]) == (
+        "heave-gym benchmark --seeds 2"
+    )  # fmt: skip
+
+
+def _dispatcher(cached: bool) -> SimpleNamespace:
+    index = SimpleNamespace(_load_index=lambda: {"sig": "entry"} if cached else {})
+    return SimpleNamespace(_cache=SimpleNamespace(_cache_file=index))
+
+
+def test_the_compile_notice_is_given_once_and_only_when_needed(monkeypatch, capsys) -> None:
+    from heave_gym import core
+
+    monkeypatch.setattr(_jit, "_notice", {"given": False})
+    monkeypatch.setattr(core, "advance_closed_loop", _dispatcher(True))
+    monkeypatch.setattr(core, "advance_closed_loop_parallel", _dispatcher(False))
+    _jit.compile_notice(parallel=False)
+    assert capsys.readouterr().err == ""  # the serial entry is cached
+    _jit.compile_notice(parallel=True)
+    err = capsys.readouterr().err  # the threaded entry alone: the per-tick stages are cached
+    assert f"about {_jit.COMPILE_SECONDS['second']} s, once per install" in err
+    monkeypatch.setattr(core, "advance_closed_loop", _dispatcher(False))
+    _jit.compile_notice(parallel=True)
+    assert capsys.readouterr().err == ""  # once per process
+    monkeypatch.setattr(_jit, "_notice", {"given": False})
+    monkeypatch.setattr(core, "advance_closed_loop_parallel", _dispatcher(False))
+    _jit.compile_notice(parallel=True)  # nothing cached: both entries
+    seconds = _jit.COMPILE_SECONDS["first"] + _jit.COMPILE_SECONDS["second"]
+    assert f"about {seconds} s" in capsys.readouterr().err
+
+
+def test_a_worker_gives_no_notice(monkeypatch, capsys) -> None:
+    from heave_gym import core
+
+    monkeypatch.setattr(_jit, "_notice", {"given": False})
+    monkeypatch.setattr(core, "advance_closed_loop", _dispatcher(False))
+    _jit.quiet_compile_notice()
+    _jit.compile_notice()
+    assert capsys.readouterr().err == ""
+
+
+def test_the_train_message_names_what_was_written(tmp_path: Path, capsys) -> None:
+    pytest.importorskip("stable_baselines3")
+    out = tmp_path / "run"
+    code = main(["train", "--steps", "100", "--eval-freq", "1000", "--eval-seeds", "1",
+                 "--checkpoint-freq", "0", "--no-progress", "--out", str(out)])  # fmt: skip
+    message = capsys.readouterr().out.splitlines()[-1]
+    assert code == 0 and not (out / "checkpoints").exists()
+    assert "checkpoints" not in message and "curve.csv" in message and "tb/" in message

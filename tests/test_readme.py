@@ -1,0 +1,162 @@
+"""Every command and snippet in the README runs as written, and leaves the checkout clean.
+
+The README is parsed, not copied: its fenced ``bash`` blocks and inline ``heave-gym ...`` /
+``python ...`` spans are the commands, its ``python`` blocks the snippets, its ``yaml`` blocks
+the files they read (the first line names the file). Each command runs in a scratch copy of
+the checkout (a git repository of its own), with the options that make it small appended
+(:data:`SMALL`); commands that regenerate committed results with ``--out`` run as written
+(:data:`REGENERATE`), but for the trainings, listed with the reason in :data:`NOT_RUN`.
+Afterwards ``git status --porcelain`` of the copy must be empty: the commands write into
+``results/`` (ignored), and a regeneration reproduces the committed bytes.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / "README.md").read_text(encoding="utf-8")
+BIN = Path(sys.executable).parent
+
+#: options appended to a command (matched by its longest prefix) to make it small
+SMALL = {
+    "heave-gym benchmark": "--seeds 1 --duration 6 --controllers classical",
+    "python baselines/benchmark.py": "--seeds 1 --duration 6 --controllers classical",
+    "heave-gym operability": "--hs 2 --t1 8 --seeds 1 --duration 6",
+    "python baselines/benchmark.py operability": "--hs 2 --t1 8 --seeds 1 --duration 6",
+    "heave-gym train": "--steps 300 --eval-freq 200 --eval-seeds 1 --checkpoint-freq 200",
+    "python agents/train.py": "--steps 300 --eval-freq 200 --eval-seeds 1 --checkpoint-freq 0",
+    "heave-gym evaluate": "--seeds 1 --duration 6 --sea-states moderate",
+    "heave-gym seastates": "--duration 10",
+    "python scripts/record_episode.py": "--duration 1 --fps 5",
+    "python scripts/tune_controller.py": "--seeds 1 --duration 6",
+    "python scripts/bench_plant.py": "--quick",
+    "python scripts/bench_env.py": "--steps 40 --repeats 1",
+}
+
+#: commands that regenerate committed results with their ``--out``: run as written (the
+#: committed bytes must come back); the sweeps resume from their committed runs
+REGENERATE = {
+    "heave-gym benchmark --out baselines/results/benchmark",
+    "heave-gym operability --out baselines/results/operability",
+    "heave-gym seastates --out docs",
+    "python scripts/record_episode.py --out docs",  # a 20 s episode, about 10 s
+    "python scripts/tune_controller.py --out baselines/results/tuning",  # about a minute
+    "heave-gym evaluate --model agents/models/sac_residual/best_model.zip --pure-model "
+    "agents/models/sac_pure/best_model.zip --out agents/models/sac_residual/evaluation",
+    "heave-gym evaluate --model agents/models/sac_residual/best_model.zip --randomize off "
+    "--out agents/models/sac_residual/evaluation_nominal",
+}
+
+#: commands the README shows that this test does not run, and why
+NOT_RUN = {
+    "heave-gym train --warmup 5000 --out agents/models/sac_residual": "25 min of training",
+    "heave-gym train --pure --out agents/models/sac_pure": "25 min of training",
+}
+
+#: the quick start installs: CI's own install runs the second, the wheel test the first
+QUICK_START = (
+    'python3 -m venv .venv && .venv/bin/pip install -e ".[dev]" && .venv/bin/python -m pytest -q'
+)
+
+
+def _blocks(language: str) -> list[str]:
+    return re.findall(rf"^```{language}\n(.*?)^```", README, flags=re.M | re.S)
+
+
+def _commands() -> list[str]:
+    """Shell commands of the README: bash block lines and inline command spans."""
+    found = []
+    for block in _blocks("bash"):
+        for line in block.replace("\\\n", " ").splitlines():
+            line = line.split(" #")[0].strip()
+            if line and not line.startswith("#"):
+                found.append(line)
+    prose = re.sub(r"^```.*?^```", "", README, flags=re.M | re.S)
+    for span in re.findall(r"`([^`]+)`", prose):
+        span = " ".join(span.split())
+        if re.match(r"(heave-gym|python) \S", span):
+            found.append(span)
+    return list(dict.fromkeys(found))
+
+
+def _small(command: str) -> str:
+    if command in REGENERATE or "--help" in command:
+        return command
+    prefix = max((p for p in SMALL if command.startswith(p)), key=len, default=None)
+    assert prefix is not None, f"README command with no small options in SMALL: {command}"
+    return f"{command} {SMALL[prefix]}"
+
+
+@pytest.fixture(scope="module")
+def copy(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The checkout's files (tracked and untracked, not ignored) as a fresh git repository."""
+    dest = tmp_path_factory.mktemp("checkout")
+    listed = subprocess.run(["git", "ls-files", "-co", "--exclude-standard", "-z"], cwd=ROOT,
+                            check=True, capture_output=True).stdout  # fmt: skip
+    for name in listed.decode().split("\0"):
+        if name and (ROOT / name).is_file():
+            (dest / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / name, dest / name)
+    git = ["git", "-c", "user.name=t", "-c", "user.email=t@t", "-c", "commit.gpgsign=false"]
+    subprocess.run(["git", "init", "-q"], cwd=dest, check=True)
+    subprocess.run(["git", "add", "-A"], cwd=dest, check=True)
+    subprocess.run([*git, "commit", "-qm", "copy"], cwd=dest, check=True)
+    return dest
+
+
+def _run(command: str, cwd: Path) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PATH": f"{BIN}{os.pathsep}{os.environ['PATH']}", "MPLBACKEND": "Agg"}
+    shell = f'python() {{ {shlex.quote(sys.executable)} "$@"; }}; {command}'
+    return subprocess.run(["bash", "-c", shell], cwd=cwd, env=env, capture_output=True,
+                          text=True, timeout=900)  # fmt: skip
+
+
+def test_the_quick_start_is_what_ci_runs() -> None:
+    assert QUICK_START in _commands()
+    ci = (ROOT / ".ci" / "run").read_text()
+    assert 'pip install -q -e ".[dev]"' in ci and "python -m pytest -q" in ci
+
+
+def test_every_readme_command_runs_and_leaves_the_checkout_clean(copy: Path) -> None:
+    commands = _commands()
+    listed = set(NOT_RUN) | {QUICK_START}
+    stale = (listed | REGENERATE) - set(commands)
+    assert not stale, f"listed here but not in the README: {stale}"
+    for command in commands:
+        if command in listed:
+            continue
+        if "pip install" in command:  # the first quick start: the wheel test installs it
+            command = command.split("&&")[-1].strip().removeprefix(".venv/bin/")
+        result = _run(_small(command), copy)
+        tail = f"{command}\n{result.stdout[-2000:]}\n{result.stderr[-3000:]}"
+        assert result.returncode == 0, tail
+        assert "Traceback" not in result.stderr, f"{command}\n{result.stderr[-3000:]}"
+    status = subprocess.run(["git", "status", "--porcelain"], cwd=copy, check=True,
+                            capture_output=True, text=True).stdout  # fmt: skip
+    assert status == "", f"README commands changed committed files:\n{status}"
+
+
+def test_every_readme_snippet_runs(copy: Path) -> None:
+    files = []
+    for block in _blocks("yaml"):
+        files.append(copy / block.splitlines()[0].removeprefix("#").split(":")[0].strip())
+        files[-1].write_text(block)
+    try:
+        for i, block in enumerate(_blocks("python")):
+            script = copy / f"snippet_{i}.py"
+            script.write_text(block)
+            files.append(script)
+            result = _run(f"python {script.name}", copy)
+            assert result.returncode == 0, f"snippet {i}:\n{block}\n{result.stderr[-3000:]}"
+    finally:
+        for path in files:
+            path.unlink(missing_ok=True)
