@@ -20,6 +20,7 @@ the environment arguments and the spaces, which ``evaluate`` checks before it ru
 
 from __future__ import annotations
 
+import ast
 import csv
 import io
 import json
@@ -32,11 +33,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from tqdm import tqdm
 
 from heave_gym import __version__
-from heave_gym.config import Config
+from heave_gym.config import Config, parse_yaml, read_text
 from heave_gym.evaluation import episode_steps, evaluate_policy, split_seeds
 from heave_gym.io import write_atomic, write_json, write_text
 
@@ -55,14 +55,50 @@ class ModelError(ValueError):
 # --- hyperparameters -------------------------------------------------------------------------
 
 
+#: activation functions a hyperparameter file may name (``nn.ReLU``, ``th.nn.Tanh``, ...)
+ACTIVATIONS = ("ReLU", "Tanh", "ELU", "LeakyReLU", "GELU", "SiLU", "Sigmoid", "Softplus")
+_MODULES = ("nn", "th.nn", "torch.nn")
+
+
 def _policy_kwargs(text: str | dict) -> dict:
-    """The zoo writes policy_kwargs as a string ``"dict(net_arch=[256, 256])"``."""
+    """The zoo writes policy_kwargs as a string, ``"dict(net_arch=[256, 256])"``. It is parsed,
+    never run: ``dict(...)`` with keywords, lists, tuples, numbers, strings, True/False/None
+    and the activation functions of :data:`ACTIVATIONS` by name; anything else is refused."""
     if isinstance(text, dict):
         return text
-    value = eval(text, {"__builtins__": {}}, {"dict": dict})  # the zoo's own convention
+    try:
+        tree = ast.parse(str(text), mode="eval")
+        value = _literal(tree.body, str(text))
+    except SyntaxError:
+        raise ValueError(f"policy_kwargs: not a Python expression: {text!r}") from None
     if not isinstance(value, dict):
         raise ValueError(f"policy_kwargs: expected dict(...), got {text!r}")
     return value
+
+
+def _literal(node: ast.expr, text: str) -> Any:
+    """One node of a policy_kwargs expression (see :func:`_policy_kwargs`)."""
+    if isinstance(node, ast.Constant) and (node.value is None or isinstance(
+            node.value, int | float | str)):  # fmt: skip
+        return node.value
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+        value = _literal(node.operand, text)
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            return -value
+    if isinstance(node, ast.List | ast.Tuple):
+        items = [_literal(item, text) for item in node.elts]
+        return items if isinstance(node, ast.List) else tuple(items)
+    if (isinstance(node, ast.Call) and ast.unparse(node.func) == "dict" and not node.args
+            and all(k.arg for k in node.keywords)):  # fmt: skip
+        return {k.arg: _literal(k.value, text) for k in node.keywords}
+    if isinstance(node, ast.Attribute) and node.attr in ACTIVATIONS:
+        if ast.unparse(node.value) in _MODULES:
+            import torch
+
+            return getattr(torch.nn, node.attr)
+    allowed = f"dict(...), lists, numbers, strings and nn.{'/'.join(ACTIVATIONS)}"
+    raise ValueError(f"policy_kwargs: {ast.unparse(node)!r} in {text!r} is not allowed "
+                     f"(only {allowed})")  # fmt: skip
 
 
 def load_hyperparams(algo: str, folder: Path | None = None) -> dict[str, Any]:
@@ -70,15 +106,15 @@ def load_hyperparams(algo: str, folder: Path | None = None) -> dict[str, Any]:
     if algo not in ALGOS:
         raise ValueError(f"algo: {algo!r} is not one of {', '.join(ALGOS)}")
     path = (folder or DEFAULT_HYPERPARAMS) / f"{algo}.yml"
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read the hyperparameters ({exc.strerror})") from None
-    if not isinstance(data, dict) or ENV_ID not in data:
+    data = parse_yaml(read_text(path, "the hyperparameter file"), str(path))
+    if not isinstance(data, dict) or not isinstance(data.get(ENV_ID), dict):
         raise ValueError(f"{path}: no entry for {ENV_ID}")
     hp = dict(data[ENV_ID])
     if "policy_kwargs" in hp:
-        hp["policy_kwargs"] = _policy_kwargs(hp["policy_kwargs"])
+        try:
+            hp["policy_kwargs"] = _policy_kwargs(hp["policy_kwargs"])
+        except ValueError as exc:
+            raise ValueError(f"{path}: {exc}") from None
     return hp
 
 
@@ -356,9 +392,13 @@ def read_metadata(path: Path) -> dict[str, Any]:
                       path.parent.parent / "model.json"):  # fmt: skip
         if candidate.exists():
             try:
-                return json.loads(candidate.read_text())
-            except ValueError as exc:
+                meta = json.loads(candidate.read_text(encoding="utf-8"))
+            except (OSError, ValueError) as exc:
                 raise ModelError(f"{candidate}: not valid JSON ({exc})") from None
+            if not isinstance(meta, dict) or not isinstance(meta.get("env_kwargs"), dict):
+                raise ModelError(f"{candidate}: not a model's metadata (a JSON object with "
+                                 "algo and env_kwargs)")  # fmt: skip
+            return meta
     raise ModelError(f"{path}: no model.json beside it (the training's metadata)")
 
 
@@ -373,11 +413,30 @@ def load_model(path: Path, *, algo_hint: str | None = None, env: Any = None) -> 
     algo = algo_hint or read_metadata(path).get("algo")
     if algo not in ALGOS:
         raise ModelError(f"{path}: unknown algorithm {algo!r} in its metadata")
+    saved = _saved_algorithm(path)
+    if saved != algo:
+        raise ModelError(f"{path}: a {saved or 'non-stable-baselines3'} model, its metadata "
+                         f"says {algo}")  # fmt: skip
     try:
         return _algorithm(algo).load(str(path), env=env, device="cpu")
-    except (ValueError, KeyError, RuntimeError, zipfile.BadZipFile, EOFError) as exc:
+    except Exception as exc:  # a damaged zip fails in torch, pickle or zipfile alike
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise ModelError(f"{path}: cannot load as {algo.upper()} ({first})") from None
+
+
+_POLICY_MODULES = {"stable_baselines3.sac.policies": "sac", "stable_baselines3.td3.policies":
+                   "td3", "stable_baselines3.common.policies": "ppo"}  # fmt: skip
+
+
+def _saved_algorithm(path: Path) -> str | None:
+    """The algorithm a stable-baselines3 zip was saved by, read from its ``data`` entry's
+    policy class (plain JSON: nothing is unpickled), or None if it is not such a zip."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            data = json.loads(archive.read("data"))
+        return _POLICY_MODULES.get(data["policy_class"]["__module__"])
+    except (OSError, KeyError, TypeError, ValueError, zipfile.BadZipFile):
+        return None
 
 
 def check_fit(path: Path, model: Any, config: Config, env_kwargs: dict[str, Any]) -> None:
@@ -480,7 +539,7 @@ def evaluate(
 def _trained_env_kwargs(path: Path, overrides: dict[str, Any] | None) -> dict[str, Any]:
     """The environment arguments a model was trained with (``model.json``), with
     ``overrides`` on top; the training's sea-state mix is left out (evaluation sets it)."""
-    kwargs = {**read_metadata(path)["env_kwargs"], **(overrides or {})}
+    kwargs = {**read_metadata(path)["env_kwargs"], **(overrides or {})}  # checked a dict
     return {k: v for k, v in kwargs.items() if k in ENV_ARGS and k != "sea_state"}
 
 

@@ -9,6 +9,7 @@ line of physics, control, observation, reward and seeding.
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Sequence
 from typing import Any
 
@@ -27,7 +28,7 @@ __all__ = ["DRAWN_SEEDS", "EnvBatch"]
 #: :data:`heave_gym.evaluation.SPLITS` and above (held-out seeds lie below)
 DRAWN_SEEDS = (100_000, 2**31 - 1)
 OPTIONS = ("sea_state", "wave_seed")
-FAILURE = "non-finite plant state (the integrator diverged)"  # info["failure"]
+FAILURE = "the integrator diverged (a non-finite plant state or a reward beyond ±1e30)"
 
 
 class EnvBatch:
@@ -80,15 +81,10 @@ class EnvBatch:
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Start a new episode in environment ``i``; its wave seed is ``options["wave_seed"]``
         or drawn from ``rng``. Returns the first observation (a copy) and the info."""
-        options = dict(options or {})
-        unknown = sorted(set(options) - set(OPTIONS))
-        if unknown:
-            raise ValueError(f"options: unknown keys {unknown}; known: {', '.join(OPTIONS)}")
+        options = self.check_options(options)
         seed = options.get("wave_seed")
         if seed is None:
             seed = int(rng.integers(*DRAWN_SEEDS))
-        elif int(seed) < 0:
-            raise ValueError(f"options['wave_seed']: expected a seed >= 0, got {seed}")
         preset = options.get("sea_state") or self._pick_sea_state(rng)
         draw = start_episode(self.sim, i, int(seed), preset, self.randomize)
         self.episode_seed[i] = int(seed)
@@ -107,6 +103,24 @@ class EnvBatch:
         if draw is not None:
             info["randomization"] = draw._asdict()
         return self.obs[i].copy(), info
+
+    def check_options(self, options: dict[str, Any] | None) -> dict[str, Any]:
+        """``reset``'s options, checked before anything changes: a ValueError names the key."""
+        options = dict(options or {})
+        unknown = sorted(set(options) - set(OPTIONS))
+        if unknown:
+            raise ValueError(f"options: unknown keys {unknown}; known: {', '.join(OPTIONS)}")
+        seed = options.get("wave_seed")
+        if seed is not None:
+            if isinstance(seed, bool) or not isinstance(seed, numbers.Integral):
+                raise ValueError(f"options['wave_seed']: expected an integer, got {seed!r}")
+            if not 0 <= int(seed) < 2**63:
+                raise ValueError(f"options['wave_seed']: expected 0 <= seed < 2**63, got {seed}")
+        preset = options.get("sea_state")
+        if preset is not None and preset not in self.config.waves.presets:
+            known = ", ".join(self.config.waves.presets)
+            raise ValueError(f"options['sea_state']: {preset!r} is not one of {known}")
+        return options
 
     def _pick_sea_state(self, rng: np.random.Generator) -> str | None:
         """The episode's sea state: the one given, one of several drawn from ``rng``, or

@@ -19,6 +19,9 @@ import json
 import math
 import multiprocessing
 import os
+import threading
+import time
+import warnings
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -63,10 +66,27 @@ class Job:
 
 
 def digest(config: Config, duration: float) -> str:
-    """A hash of everything that determines a run's numbers besides its own fields."""
-    blob = json.dumps({"config": config.flat(), "duration": duration, "version": __version__},
-                      sort_keys=True, default=str)  # fmt: skip
+    """A hash of everything that determines a run's numbers besides its own fields: the
+    parameters, the duration, the package version and, for a recorded sea
+    (``waves.csv_path``), the recording's bytes."""
+    inputs = {"config": config.flat(), "duration": duration, "version": __version__}
+    if config.waves.csv_path:
+        inputs["csv_sha256"] = _file_sha256(Path(config.waves.csv_path))
+    blob = json.dumps(inputs, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def _array_sha256(array: np.ndarray) -> str:
+    """A hash of an array's shape, dtype and numbers (not of its .npy file's header)."""
+    head = f"{array.shape}{array.dtype.str}".encode()
+    return hashlib.sha256(head + np.ascontiguousarray(array).tobytes()).hexdigest()
+
+
+def _file_sha256(path: Path) -> str | None:
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError:
+        return None  # unreadable: the run itself reports it
 
 
 def _episode(config: Config, run: Run) -> Episode:
@@ -120,7 +140,9 @@ def run_sweep(
     pending: list[Run] = []
     for run in runs:
         record = _load(out, run, digests[run.cell])
-        trace_ok = run.key not in want_traces or _trace_path(out, run).exists()
+        trace_ok = run.key not in want_traces or (
+            record is not None and _trace_ok(out, run, record)
+        )
         if record is not None and trace_ok:
             done[run.key] = record
         else:
@@ -136,8 +158,8 @@ def run_sweep(
         for run, metrics, trace in results:
             record = {"run": run.__dict__, "metrics": metrics, "digest": digests[run.cell]}
             if trace is not None:
-                path = _trace_path(out, run)
-                write_atomic(path, lambda tmp, tr=trace: np.save(tmp, tr))
+                write_atomic(_trace_path(out, run), lambda tmp, tr=trace: np.save(tmp, tr))
+                record["trace_sha256"] = _array_sha256(trace)  # the run owns its trace
             write_json(_run_path(out, run), record)
             done[run.key] = record
         if progress:
@@ -149,12 +171,25 @@ def run_sweep(
     else:
         threads = max(1, (os.cpu_count() or 1) // workers)
         ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_orphan_watch,
+                                 initargs=(os.getpid(),)) as pool:  # fmt: skip
             futures = [pool.submit(_work, config_path, job, duration, want_traces, threads)
                        for job in jobs]  # fmt: skip
             for future in futures:
                 finish(future.result())
     return done
+
+
+def _orphan_watch(parent: int, period: float = 0.5) -> None:
+    """Worker initializer: end this worker when its parent process ends (killed, say), instead
+    of finishing a sweep nobody collects."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(period)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="orphan-watch").start()
 
 
 def _run_path(out: Path, run: Run) -> Path:
@@ -166,19 +201,51 @@ def _trace_path(out: Path, run: Run) -> Path:
 
 
 def _load(out: Path, run: Run, want: str) -> dict[str, Any] | None:
-    """A finished run's record if it exists, parses and has the wanted digest."""
+    """A finished run's record if it exists, is whole and has the wanted digest; a damaged
+    file is reported (a warning) and the run redone."""
     path = _run_path(out, run)
     try:
-        record = json.loads(path.read_text())
-    except (OSError, ValueError):
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
         return None
-    return record if record.get("digest") == want and "metrics" in record else None
+    except (OSError, UnicodeDecodeError) as exc:
+        return _damaged(path, str(exc))
+    try:
+        record = json.loads(text)
+    except ValueError as exc:
+        return _damaged(path, f"not JSON: {exc}")
+    if not isinstance(record, dict) or not isinstance(record.get("metrics"), dict):
+        return _damaged(path, "not a run record (no metrics)")
+    if set(record["metrics"]) != set(METRICS) - {"ratio"}:
+        return _damaged(path, "its metrics are not the benchmark's")
+    return record if record.get("digest") == want else None
+
+
+def _damaged(path: Path, why: str) -> None:
+    warnings.warn(f"{path}: damaged ({why}); the run is redone", RuntimeWarning, stacklevel=3)
+
+
+def _trace_ok(out: Path, run: Run, record: dict[str, Any]) -> bool:
+    """The run's trace exists and is the one its record was written with (same bytes)."""
+    path = _trace_path(out, run)
+    if not path.exists():
+        return False
+    try:
+        found = _array_sha256(load_trace(out, run))
+    except (OSError, ValueError, EOFError):  # a torn or foreign file
+        found = None
+    if found != record.get("trace_sha256"):
+        if "trace_sha256" in record:
+            warnings.warn(f"{path}: not the trace its run wrote; the run is redone",
+                          RuntimeWarning, stacklevel=3)  # fmt: skip
+        return False
+    return True
 
 
 def load_trace(out: Path, run: Run) -> np.ndarray:
     """The agent-rate trace of a run (:data:`heave_gym.evaluation.TRACE_NAMES`)."""
     with open(_trace_path(out, run), "rb") as handle:
-        return np.load(handle)
+        return np.load(handle, allow_pickle=False)
 
 
 def aggregate(

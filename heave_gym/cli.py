@@ -20,6 +20,7 @@ import importlib.util
 import math
 import os
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -196,6 +197,7 @@ def _add_seastates(sub: argparse._SubParsersAction) -> None:
 
 def _cmd_seastates(args: argparse.Namespace) -> int:
     config = load_config(args.config)
+    _writable(args.out)
     print(seastate_table(_sea_config(config)))
     duration = args.duration or config.sim.episode_duration
     path = plot_seastates(config, args.out / "seastates.png", args.seed, duration)
@@ -257,7 +259,22 @@ def _assignment(text: str) -> tuple[str, object]:
     key, sep, value = text.partition("=")
     if not sep or not key.strip():
         raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
-    return key.strip(), yaml.safe_load(value)
+    try:
+        return key.strip(), yaml.safe_load(value)
+    except (yaml.YAMLError, RecursionError):
+        raise argparse.ArgumentTypeError(f"{text!r}: the value is not valid YAML") from None
+
+
+def _writable(out: Path) -> None:
+    """UsageError naming --out unless ``out`` is (or can be made) a folder we can write in:
+    checked before any work, so no sweep is computed only to be thrown away."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out):
+            pass
+    except OSError as exc:
+        raise UsageError(f"argument --out: {out} is not a folder we can write in "
+                         f"({exc.strerror or exc})") from None  # fmt: skip
 
 
 def _sweep_options(p: argparse.ArgumentParser, seeds: int, out: str) -> None:
@@ -302,6 +319,7 @@ def _checked_overrides(args: argparse.Namespace) -> tuple[Config, dict[str, obje
     overrides = dict(args.overrides)
     config = load_config(args.config, overrides=overrides or None)
     _checked_steps(config, args.duration)
+    _writable(args.out)
     return config, overrides
 
 
@@ -622,6 +640,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
     kw = _env_kwargs(args, train=True) | {"sea_state": args.sea_states}
     out = args.out or Path("results/agents") / f"{args.algo}_{'pure' if args.pure else 'residual'}"
+    _writable(out)
     try:
         path = train(args.algo, out, env_kwargs=kw, total_steps=args.steps, seed=args.seed,
                      hyperparams=args.hyperparams, eval_freq=args.eval_freq,
@@ -685,6 +704,10 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     _checked_steps(make_config(None, {}), args.duration)
     overrides = {} if args.randomize is None else {"randomize": args.randomize == "on"}
     out = args.out
+    _writable(out)
+    models = " and ".join(str(m) for m in (args.model, args.pure_model) if m)
+    print(f"heave-gym evaluate: loading {models} (stable-baselines3 zips hold pickled objects, "
+          "which can run code: load only files you trust)", file=sys.stderr)  # fmt: skip
     try:
         summary = evaluate(args.model, out, presets=args.sea_states, n_seeds=args.seeds,
                            duration=args.duration, pure_path=args.pure_model,

@@ -85,9 +85,14 @@ def _coerce_number(path: str, value: Any, want_int: bool) -> float | int:
         if isinstance(value, float) and not value.is_integer():
             raise ConfigError(f"{path}: expected an integer, got {value!r}")
         return int(value)
-    if not math.isfinite(value):
+    try:
+        number = float(value)
+    except OverflowError:  # an int beyond the float range
+        digits = len(str(abs(value)))
+        raise ConfigError(f"{path}: a {digits}-digit integer, too large for a float") from None
+    if not math.isfinite(number):
         raise ConfigError(f"{path}: value must be finite, got {value!r}")
-    return float(value)
+    return number
 
 
 def _check_bounds(path: str, value: Any, spec: Mapping[str, Any]) -> None:
@@ -161,15 +166,48 @@ def _apply(node: Any, path: str, meta: dict[str, dict], values: dict) -> None:
             _apply(child, sub, meta, values[raw_key])
 
 
-def _read_yaml(path: Path) -> Any:
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """YAML's safe loader, refusing a key given twice in one mapping (PyYAML keeps the last
+    one silently: a section written twice would lose the first)."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        seen: set[Any] = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                line = key_node.start_mark.line + 1
+                raise ConfigError(f"line {line}: key {key!r} given twice in one mapping")
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
+def parse_yaml(text: str, where: str) -> Any:
+    """``text`` as YAML (safe, unique keys), or ConfigError naming ``where``."""
     try:
-        text = Path(path).read_text()
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read parameter file ({exc.strerror})") from exc
-    try:
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=_UniqueKeyLoader)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML ({exc})") from exc
+        mark = getattr(exc, "problem_mark", None)
+        at = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        why = " ".join(str(getattr(exc, "problem", None) or exc).split())
+        raise ConfigError(f"{where}: not valid YAML ({at}{why})") from None
+    except RecursionError:
+        raise ConfigError(f"{where}: nested too deeply to be a parameter file") from None
+
+
+def read_text(path: Path, what: str) -> str:
+    """A UTF-8 text file's contents, or ConfigError naming the file and what it is for."""
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read {what} ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: {what} is not UTF-8 text (byte {exc.start})") from None
+
+
+def _read_yaml(path: Path) -> Any:
+    return parse_yaml(read_text(path, "the parameter file"), str(path))
 
 
 class Config(Mapping[str, Any]):
@@ -217,6 +255,10 @@ class Config(Mapping[str, Any]):
 
     def __repr__(self) -> str:
         return f"Config({self.to_dict()!r})"
+
+    def bound(self, key: str, name: str) -> float | None:
+        """The leaf ``key``'s bound ``name`` (min, max, gt or lt), None where it has none."""
+        return self._meta[self._prefix + key].get(name)
 
     def unit(self, key: str) -> str:
         """Unit string of the leaf ``key`` (relative to this section)."""

@@ -10,6 +10,7 @@ from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.error import ResetNeeded
 
 from heave_gym.batch import FAILURE, EnvBatch
 from heave_gym.config import Config, load_config
@@ -107,8 +108,9 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Episode End
 
     Truncation after ``sim.episode_duration`` (60 s, 3000 steps). Termination only on a
-    numerical failure (a non-finite state): ``info["failure"]`` says what, the reward is
-    −``env.reward.failure_penalty`` and the observation is the last finite one.
+    numerical failure (a non-finite state, or a reward beyond ±1e30 from a diverging one):
+    ``info["failure"]`` says what, the reward is −``env.reward.failure_penalty`` and the
+    observation is the last finite one. Rewards and observations are finite in every step.
 
     ## Arguments
 
@@ -179,6 +181,7 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        self.batch.check_options(options)  # a refused reset changes nothing, the seed included
         super().reset(seed=seed)
         obs, info = self.batch.reset_env(0, self.np_random, options)
         self._trace.clear()
@@ -213,6 +216,8 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
             return None
         from heave_gym.render import Renderer
 
+        if not self.batch.started[0]:
+            raise ResetNeeded("render() before reset(): call reset() first")
         if self._renderer is None:
             self._renderer = Renderer(self.config)
         sim = self.batch.sim
@@ -235,6 +240,13 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
             time.sleep(self._next_frame - now)
             now = self._next_frame
         self._next_frame = now + 1.0 / self.metadata["render_fps"]
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Copies and pickles leave the renderer behind (a matplotlib canvas is neither);
+        the copy draws its own on its first render()."""
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
 
     def close(self) -> None:
         if self._renderer is not None:

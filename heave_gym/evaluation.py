@@ -56,6 +56,10 @@ def episode_steps(config: Config, duration: float | None) -> int:
     """Agent steps in an episode of ``duration`` s (default ``sim.episode_duration``); a
     ValueError naming ``duration`` when nothing is left after the ramp-in to measure."""
     duration = config.sim.episode_duration if duration is None else duration
+    longest = config.bound("sim.episode_duration", "max")
+    if not duration <= longest:  # also NaN
+        raise ValueError(f"duration: {duration:g} s is longer than the longest episode, "
+                         f"{longest:g} s (sim.episode_duration's bound)")  # fmt: skip
     n_steps = round(duration / config.sim.dt_agent)
     if n_steps * config.sim.dt_agent <= config.waves.ramp_time:
         raise ValueError(

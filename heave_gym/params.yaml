@@ -5,10 +5,10 @@
 # Floats with exponents need a dot (1.0e-4): YAML 1.1 reads 1e-4 as a string.
 
 sim:
-  dt_phys: {value: 3.3333333333333335e-4, unit: s, source: "assumed: fixed RK4 step, 3 per controller tick: |lambda| dt_phys < 1.5 for the fastest hydraulic mode (1.44, hydraulics.eigenvalue_bounds), error vs Radau 1e-4 mm (tests/test_accuracy.py)", gt: 0.0, max: 0.01}
+  dt_phys: {value: 3.3333333333333335e-4, unit: s, source: "assumed: fixed RK4 step, 3 per controller tick: |lambda| dt_phys < 1.5 for the fastest hydraulic mode (1.44, hydraulics.eigenvalue_bounds), error vs Radau 1e-4 mm (tests/test_accuracy.py)", min: 1.0e-6, max: 0.01}  # smallest step: 1000 RK4 steps per 1 ms tick
   dt_ctrl: {value: 1.0e-3, unit: s, source: "assumed: 1 kHz controller, as usual for servo-hydraulic motion control", gt: 0.0, max: 0.1}
   dt_agent: {value: 0.02, unit: s, source: "assumed: 50 Hz agent period (DESIGN.md)", gt: 0.0, max: 1.0}
-  episode_duration: {value: 60.0, unit: s, source: "assumed: long enough for many wave periods at lab scale", gt: 0.0}
+  episode_duration: {value: 60.0, unit: s, source: "assumed: long enough for many wave periods at lab scale", gt: 0.0, max: 3600.0}  # longest: 1 h (its 1 kHz error record: 29 MB per environment)
   start_pose: {value: [1.9, 1.59, 0.1], unit: "rad, rad, m", source: "assumed: the centres a_i (16) of the paper's joint limits, where the null-space cost (15) is 0; the base at rest"}
 
 # --- base motion: waves and the platform envelope (issue 2; owner: waves.py) ---
@@ -22,18 +22,18 @@ waves:
   #   rough     Hs 0.140 m, T1 1.70 s, Tp 2.20 s; std h 35 mm, ḣ 0.135 m/s, φ 1.1 deg
   presets:
     calm:
-      hs: {value: 1.0, unit: m, source: "assumed: full-scale significant wave height H_1/3; WMO sea state 3 (slight, 0.5-1.25 m)", gt: 0.0}
-      t1: {value: 5.5, unit: s, source: "assumed: full-scale mean period T1 of a short, young sea", gt: 0.0}
-      scale: {value: 25.0, unit: "-", source: "assumed: Froude scale λ: the 1.8 m lab manipulator as a 1:25 model of a ~45 m offshore crane", min: 1.0}
+      hs: {value: 1.0, unit: m, source: "assumed: full-scale significant wave height H_1/3; WMO sea state 3 (slight, 0.5-1.25 m)", gt: 0.0, max: 30.0}
+      t1: {value: 5.5, unit: s, source: "assumed: full-scale mean period T1 of a short, young sea", min: 1.0, max: 30.0}
+      scale: {value: 25.0, unit: "-", source: "assumed: Froude scale λ: the 1.8 m lab manipulator as a 1:25 model of a ~45 m offshore crane", min: 1.0, max: 1000.0}
     moderate:
-      hs: {value: 2.5, unit: m, source: "assumed: full-scale H_1/3; WMO sea state 4 (moderate, 1.25-2.5 m), a common crane-operation limit", gt: 0.0}
-      t1: {value: 7.5, unit: s, source: "assumed: full-scale mean period T1, typical North Sea for this H_1/3", gt: 0.0}
-      scale: {value: 25.0, unit: "-", source: "assumed: Froude scale λ, the same model for every preset", min: 1.0}
+      hs: {value: 2.5, unit: m, source: "assumed: full-scale H_1/3; WMO sea state 4 (moderate, 1.25-2.5 m), a common crane-operation limit", gt: 0.0, max: 30.0}
+      t1: {value: 7.5, unit: s, source: "assumed: full-scale mean period T1, typical North Sea for this H_1/3", min: 1.0, max: 30.0}
+      scale: {value: 25.0, unit: "-", source: "assumed: Froude scale λ, the same model for every preset", min: 1.0, max: 1000.0}
     rough:
-      hs: {value: 3.5, unit: m, source: "assumed: full-scale H_1/3; WMO sea state 5 (rough, 2.5-4 m)", gt: 0.0}
-      t1: {value: 8.5, unit: s, source: "assumed: full-scale mean period T1, typical North Sea for this H_1/3", gt: 0.0}
-      scale: {value: 25.0, unit: "-", source: "assumed: Froude scale λ, the same model for every preset", min: 1.0}
-  n_components: {value: 100, unit: "-", source: "assumed: N of (27)-(28); random frequencies in 100 bins do not repeat within an episode", min: 1}
+      hs: {value: 3.5, unit: m, source: "assumed: full-scale H_1/3; WMO sea state 5 (rough, 2.5-4 m)", gt: 0.0, max: 30.0}
+      t1: {value: 8.5, unit: s, source: "assumed: full-scale mean period T1, typical North Sea for this H_1/3", min: 1.0, max: 30.0}
+      scale: {value: 25.0, unit: "-", source: "assumed: Froude scale λ, the same model for every preset", min: 1.0, max: 1000.0}
+  n_components: {value: 100, unit: "-", source: "assumed: N of (27)-(28); random frequencies in 100 bins do not repeat within an episode", min: 1, max: 10000}  # most: 10 000 (memory and a per-tick sum)
   band_energy: {value: 0.99, unit: "-", source: "assumed: fraction of m0 inside the synthesis band, tails split equally (about 0.75-4 ω_p for MPM)", gt: 0.5, lt: 1.0}
   ramp_time: {value: 5.0, unit: s, source: "assumed: quintic ramp-in at the episode start, about 3 lab-scale wave periods", min: 0.0}
   pitch_scale: {value: 0.5, unit: "-", source: "assumed: pitch = pitch_scale · ζ̇/c_p (c_p = g/ω_p, a wave-slope estimate): a vessel pitches about half the wave slope", min: 0.0}
@@ -83,8 +83,8 @@ manipulator:
   cyl2_mount: {value: [-0.36, -0.09], unit: m, source: "assumed: cylinder 2's inner-boom lug in the inner boom's frame from the knuckle: 0.36 m back, 0.09 m under the axis (clears the boom)"}
   cyl2_bracket: {value: 0.05, unit: rad, source: "assumed: cylinder 2's outer-boom lug at R2 from the knuckle, 0.05 rad off the outer boom axis: equal lever arms (0.082 m) at both q2 limits"}
   cyl3_length_at_zero: {value: 0.363, unit: m, source: "assumed: telescope cylinder (in line with the extension) length at q3 = 0: closed length + 3 mm", gt: 0.0}
-  cyl_closed_length: {value: [0.556, 0.302, 0.360], unit: m, source: "assumed: fully retracted pin-to-pin lengths, 3 mm short of the lengths at the retracting joint limits"}
-  cyl_stroke: {value: [0.408, 0.121, 0.206], unit: m, source: "assumed: strokes covering the joint ranges with ~3 mm to spare at both ends"}
+  cyl_closed_length: {value: [0.556, 0.302, 0.360], unit: m, source: "assumed: fully retracted pin-to-pin lengths, 3 mm short of the lengths at the retracting joint limits", gt: 0.0}
+  cyl_stroke: {value: [0.408, 0.121, 0.206], unit: m, source: "assumed: strokes covering the joint ranges with ~3 mm to spare at both ends", gt: 0.0}
 
 # --- hydraulics: cylinders' areas and volumes, valves, supply, friction, end stops (issue 3) ---
 # Per-cylinder lists are [boom (joint 1), knuckle (joint 2), telescope (joint 3)]. Pressures
@@ -169,12 +169,12 @@ env:
     joint_velocity: {value: [0.6, 0.6, 0.3], unit: "rad/s, rad/s, m/s", source: "assumed: classical = false: the joint speed limits qd_max"}
     task_velocity: {value: 0.4, unit: m/s, source: "assumed: classical = false: tool speed at |a| = 1, above the rough sea's peak heave rate", gt: 0.0}
   reward:
-    error_scale: {value: 0.005, unit: m, source: "assumed: e_scale of -(|e|/e_scale)^2; 5 mm, a few times the classical controller's RMS error", gt: 0.0}
+    error_scale: {value: 0.005, unit: m, source: "assumed: e_scale of -(|e|/e_scale)^2; 5 mm, a few times the classical controller's RMS error", min: 1.0e-6}
     action_weight: {value: 0.01, unit: "1", source: "assumed: weight of -mean(a^2), small against tracking", min: 0.0}
     margin_weight: {value: 1.0, unit: "1", source: "assumed: weight of the joint-limit proximity term -sum max(0, 1 - m_i/m_0)^2", min: 0.0}
     margin_threshold: {value: 0.1, unit: "1", source: "assumed: m_0, the joint margin (fraction of the range) under which the proximity term starts", gt: 0.0, max: 0.5}
     failure_penalty: {value: 100.0, unit: "1", source: "assumed: reward -failure_penalty on the step that fails numerically (terminated)", min: 0.0}
-  render_trace: {value: 10.0, unit: s, source: "assumed: length of the error trace drawn by render()", gt: 0.0}
+  render_trace: {value: 10.0, unit: s, source: "assumed: length of the error trace drawn by render()", gt: 0.0, max: 600.0}
   # The ranges are the mismatch left after calibrating the model on the rig (the paper's
   # model is "experimentally calibrated"); the gain search keeps its margin on their corners.
   randomize:

@@ -44,6 +44,8 @@ class HeaveCompVecEnv(VecEnv):
         self._actions: np.ndarray | None = None
 
     def reset(self) -> np.ndarray:
+        for options in self._options:  # a refused reset changes nothing
+            self.batch.check_options(options)
         obs = np.empty((self.num_envs, *self.observation_space.shape), np.float32)
         for i in range(self.num_envs):
             if self._seeds[i] is not None:

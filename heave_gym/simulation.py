@@ -206,11 +206,12 @@ def start_episode(
     env and the evaluation all start episodes here.
     """
     waves, sensors, rand = episode_rngs(seed)
+    motion = make_base_motion(sim.config, waves, preset)  # may refuse: before any change
     d = draw(sim.config, rand) if randomize else None
     if d is not None:
         mech, hyd, sp = apply_draw(d, sim.base_mech[env], sim.base_hyd[env], sim.base_sp[env])
     else:
         mech, hyd, sp = sim.base_mech[env], sim.base_hyd[env], sim.base_sp[env]
     sim.plant.mech[env], sim.plant.hyd[env], sim.sp[env] = mech, hyd, sp
-    sim.reset(env, make_base_motion(sim.config, waves, preset), sensors)
+    sim.reset(env, motion, sensors)
     return d

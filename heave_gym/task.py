@@ -27,6 +27,9 @@ MODES = {"task_velocity": (ctl.RES_TASK, 2), "joint_velocity": (ctl.RES_JOINT, 3
 _LEVEL_FLAG = {"task_velocity": ctl.CP_TASK_ON, "joint_velocity": ctl.CP_JOINT_ON,
                "valve": ctl.CP_VALVE_ON}  # fmt: skip
 OBS_CLIP = 10.0  # the observation space is [-OBS_CLIP, OBS_CLIP]^n; values are clipped to it
+#: a step whose reward exceeds this in size ends as a numerical failure: the state is still
+#: finite but diverging (a tool error of kilometres), and float32 (SB3's buffers) ends at 3e38
+REWARD_LIMIT = 1.0e30
 
 
 def observation_names(n_action: int) -> list[str]:
@@ -104,8 +107,12 @@ class Task:
 
     def check_action(self, action: np.ndarray, n_envs: int | None) -> np.ndarray:
         """float64 actions of shape (size,) or (N, size), clipped to [-1, 1], or ValueError."""
-        a = np.asarray(action, dtype=np.float64)
         want = (self.size,) if n_envs is None else (n_envs, self.size)
+        try:
+            a = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"action: expected real numbers of shape {want}, got "
+                             f"{type(action).__name__} {str(action)[:80]}") from None  # fmt: skip
         if a.shape != want:
             raise ValueError(f"action: expected shape {want} ({self.mode} mode), got {a.shape}")
         in_range = (  # the common case; false for NaN
@@ -141,7 +148,8 @@ class Task:
         out: StepOutput,
     ) -> bool:
         """After a period: the step's results into ``out`` in one compiled call; True when
-        every plant state ``x`` (N, 18) is finite.
+        no environment failed (every plant state ``x`` (N, 18) finite, every reward within
+        :data:`REWARD_LIMIT`).
 
         Per environment: the reward's terms (rows of ``out.terms`` (3, N): tracking −mean over
         the period's ticks of (‖e‖/e_scale)², action −w_a mean(a²), joint limit
@@ -275,9 +283,12 @@ def _finish(
         time[e] = steps[e] * rw[12]
         for i in range(a.shape[1]):
             prev[e, i] = a[e, i]
-        terminated[e] = not ok
         if ok:
             tracking, action, margin = _reward_row(log[e], a[e], rw)
+            ok = abs(tracking + action + margin) <= REWARD_LIMIT  # else diverging: finite, huge
+            all_finite &= ok
+        terminated[e] = not ok
+        if ok:
             terms[0, e], terms[1, e], terms[2, e] = tracking, action, margin
             reward[e] = tracking + action + margin
             _observe_row(y[e], cs[e], prev[e], offset, inv_scale, raw, obs[e])

@@ -89,6 +89,7 @@ class HeaveCompVectorEnv(gym.vector.VectorEnv):
         seed: int | Sequence[int | None] | None = None,
         options: dict[str, Any] | None = None,
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        self.batch.check_options(options)  # a refused reset changes nothing
         infos: dict[str, Any] = {}
         obs = np.empty((self.num_envs, *self.single_observation_space.shape), np.float32)
         for i, s in enumerate(seed_list(seed, self.num_envs)):
@@ -102,10 +103,11 @@ class HeaveCompVectorEnv(gym.vector.VectorEnv):
     def step(
         self, actions: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        actions = self.batch.task.check_action(actions, self.num_envs)  # before any change
         resetting = np.flatnonzero(self._autoreset)
         for i in resetting:
             self.batch.discard(i)
-        obs, reward, terminated, truncated, arrays = self.batch.step(actions)
+        obs, reward, terminated, truncated, arrays = self.batch.step(actions, checked=True)
         for i in resetting:
             obs[i], _ = self.batch.reset_env(i, self.rngs[i])
             reward[i], terminated[i], truncated[i] = 0.0, False, False

@@ -47,7 +47,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from heave_gym.config import Config, ConfigError
+from heave_gym.config import Config, ConfigError, read_text
 
 __all__ = [
     "STANDARD_GRAVITY",
@@ -641,10 +641,7 @@ _CSV_MIN_ROWS = 4
 
 def _read_csv(path: Path) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Columns t [s], h [m], φ (header ``t,h,phi`` in rad or ``t,h,phi_deg`` in deg)."""
-    try:
-        lines = path.read_text().splitlines()
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read base-motion CSV ({exc.strerror})") from exc
+    lines = read_text(path, "the base-motion CSV").splitlines()
     rows = [(n, s.strip()) for n, s in enumerate(lines, 1) if s.strip() and s[0] != "#"]
     header = [c.strip().lower() for c in rows[0][1].split(",")] if rows else []
     if len(header) != 3 or header[:2] != ["t", "h"] or header[2] not in _CSV_PITCH_UNITS:

@@ -114,8 +114,9 @@ def test_bad_models_give_one_line_errors(trained: Path, tmp_path: Path, capsys) 
              (other, "observation shape (29,) does not fit the env's (28,)")]  # fmt: skip
     for path, message in cases:
         assert main(["evaluate", "--model", str(path), "--seeds", "1", "--duration", "6"]) == 2
-        err = capsys.readouterr().err.strip()
-        assert str(path) in err and message in err and len(err.splitlines()) == 1, err
+        said, error = capsys.readouterr().err.strip().splitlines()  # the files it loads, then
+        assert "load only files you trust" in said and str(path) in said
+        assert str(path) in error and message in error, error
 
 
 def test_residual_mode_mismatch_with_equal_spaces(trained: Path) -> None:
