@@ -632,6 +632,11 @@ def _env_kwargs(args: argparse.Namespace, train: bool) -> dict[str, object]:
     return kw
 
 
+def train_folder(algo: str, pure: bool) -> Path:
+    """``train``'s default output folder: one per algorithm and kind (residual or pure)."""
+    return Path("results/agents") / f"{algo}_{'pure' if pure else 'residual'}"
+
+
 def _cmd_train(args: argparse.Namespace) -> int:
     _require("rl", "stable_baselines3", "torch")
     if not args.no_progress:
@@ -639,7 +644,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     from heave_gym.agents import ModelError, train
 
     kw = _env_kwargs(args, train=True) | {"sea_state": args.sea_states}
-    out = args.out or Path("results/agents") / f"{args.algo}_{'pure' if args.pure else 'residual'}"
+    out = args.out or train_folder(args.algo, args.pure)
     _writable(out)
     try:
         path = train(args.algo, out, env_kwargs=kw, total_steps=args.steps, seed=args.seed,

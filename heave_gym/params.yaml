@@ -104,7 +104,7 @@ hydraulics:
     nominal_pressure_drop: {value: 3.5e+6, unit: Pa, source: "assumed: catalogue rating at 70 bar valve drop, i.e. 35 bar per metering edge (eq 20)", gt: 0.0}
     bandwidth: {value: [50.0, 60.0, 60.0], unit: Hz, source: "assumed: servo-proportional valves, natural frequency of the spool model", gt: 0.0}
     damping: {value: [0.7, 0.7, 0.7], unit: "1", source: "assumed: typical spool damping ratio", gt: 0.0, max: 1.0}
-    laminar_pressure: {value: 2.0e+5, unit: Pa, source: "assumed: laminar-turbulent transition ~2 bar; keeps the laminar slope explicit-stable", gt: 0.0}
+    laminar_pressure: {value: 2.0e+5, unit: Pa, source: "assumed: laminar-turbulent transition ~2 bar; keeps the laminar slope explicit-stable", gt: 0.0, max: 1.0e+7}  # at most the supply pressure
     feedforward_min_drop: {value: 1.0e+6, unit: Pa, source: "assumed: guard of the feed-forward inverse (22) as the edge drop goes to 0", gt: 0.0}
   friction:
     coulomb: {value: [150.0, 150.0, 50.0], unit: N, source: "assumed: seal friction ~1 % of the maximum cylinder force", min: 0.0}
@@ -169,7 +169,7 @@ env:
     joint_velocity: {value: [0.6, 0.6, 0.3], unit: "rad/s, rad/s, m/s", source: "assumed: classical = false: the joint speed limits qd_max"}
     task_velocity: {value: 0.4, unit: m/s, source: "assumed: classical = false: tool speed at |a| = 1, above the rough sea's peak heave rate", gt: 0.0}
   reward:
-    error_scale: {value: 0.005, unit: m, source: "assumed: e_scale of -(|e|/e_scale)^2; 5 mm, a few times the classical controller's RMS error", min: 1.0e-6}
+    error_scale: {value: 0.005, unit: m, source: "assumed: e_scale of -(|e|/e_scale)^2; 5 mm, a few times the classical controller's RMS error", min: 1.0e-6, max: 1.0}
     action_weight: {value: 0.01, unit: "1", source: "assumed: weight of -mean(a^2), small against tracking", min: 0.0}
     margin_weight: {value: 1.0, unit: "1", source: "assumed: weight of the joint-limit proximity term -sum max(0, 1 - m_i/m_0)^2", min: 0.0}
     margin_threshold: {value: 0.1, unit: "1", source: "assumed: m_0, the joint margin (fraction of the range) under which the proximity term starts", gt: 0.0, max: 0.5}

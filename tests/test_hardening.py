@@ -52,6 +52,8 @@ MODEL = ROOT / "agents" / "models" / "sac_residual" / "best_model.zip"
         ({"waves.n_components": 10**8}, "waves.n_components"),
         ({"sim.episode_duration": 6e7}, "sim.episode_duration"),
         ({"manipulator.cyl_stroke": [-0.4, 0.121, 0.206]}, "manipulator.cyl_stroke[0]"),
+        ({"hydraulics.valve.laminar_pressure": 1e300}, "hydraulics.valve.laminar_pressure"),
+        ({"env.reward.error_scale": 1e300}, "env.reward.error_scale"),
     ],
 )
 def test_values_beyond_the_documented_bounds_name_their_key(overrides, key) -> None:
@@ -177,6 +179,25 @@ def test_an_out_that_cannot_be_written_is_found_before_any_work(tmp_path, capsys
     for command in ("benchmark", "operability", "seastates"):
         _one_line(capsys, main([command, "--out", str(blocker / "sub")]), "--out", str(blocker))
     _one_line(capsys, main(["evaluate", "--model", str(MODEL), "--out", str(blocker)]), "--out")
+
+
+def test_an_unwritable_out_is_found_before_any_work(tmp_path, monkeypatch, capsys) -> None:
+    """(As root every folder is writable, so the refusal is simulated where it would come.)"""
+    import tempfile
+
+    def refuse(*args, **kwargs):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(tempfile, "TemporaryFile", refuse)
+    _one_line(capsys, main(["benchmark", "--out", str(tmp_path)]), "--out", "Permission denied")
+    assert not list(tmp_path.iterdir())
+
+
+def test_each_algorithm_trains_into_a_folder_of_its_own() -> None:
+    from heave_gym.cli import train_folder
+
+    folders = {train_folder(a, p) for a in agents.ALGOS for p in (False, True)}
+    assert len(folders) == 2 * len(agents.ALGOS)
 
 
 # --- results ---------------------------------------------------------------------------------

@@ -76,6 +76,46 @@ def test_any_accepted_override_runs_or_fails_through_the_documented_termination(
             break
 
 
+def _extremes(default: float | int) -> list[float | int]:
+    if isinstance(default, int):
+        return [0, 1, -1, 10**6, 10**9, -(10**9)]
+    scale = abs(default) or 1.0
+    return [0.0, 1e-300, 1e-9, -1e-3, -1.0, -1e300, 1e300, 1e3 * scale, 1e6 * scale]
+
+
+def _runs_or_fails_cleanly(config: heave_gym.Config) -> None:
+    env = gym.make("HeaveComp-v0", config=config)
+    obs, _ = env.reset(seed=1)
+    assert np.all(np.isfinite(obs))
+    for _ in range(3):
+        obs, reward, terminated, *_ = env.step(np.ones(env.action_space.shape))
+        assert np.all(np.isfinite(obs)) and np.isfinite(np.float32(reward))
+        if terminated:
+            break
+
+
+@pytest.mark.slow
+def test_every_numeric_leaf_at_its_extremes_runs_or_is_refused():
+    """Each numeric leaf alone at zero, tiny, negative and huge values (all entries of a
+    list alike): refused by the schema (a ConfigError naming it), or an episode that steps
+    with finite numbers or ends through the documented failure."""
+    failures = []
+    for key in LEAVES:
+        default = META[key]["value"]
+        first = default[0] if isinstance(default, tuple) else default
+        if isinstance(first, bool | str):
+            continue
+        for value in _extremes(first):
+            given = [value] * len(default) if isinstance(default, tuple) else value
+            try:
+                _runs_or_fails_cleanly(load_config(overrides={key: given}))
+            except ConfigError:
+                continue
+            except Exception as exc:
+                failures.append(f"{key}={value!r}: {type(exc).__name__}: {exc}")
+    assert not failures, "\n".join(failures)
+
+
 _scalars = st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=8)
 _trees = st.recursive(_scalars, lambda kids: st.lists(kids, max_size=3)
                       | st.dictionaries(st.text(max_size=8) | st.sampled_from(LEAVES), kids,
