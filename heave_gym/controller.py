@@ -22,7 +22,10 @@ the three valve commands. Symbols, once (DESIGN.md "The classical controller"):
   p̄_A is the measured p̃_A through a first-order low-pass (``controller.pressure_cutoff``):
   inverting (20) on the instantaneous pressure would cancel the valve's flow-pressure
   coefficient ∂Q/∂p, the main damping of the lightly damped hydraulic modes (8-12 Hz), and
-  make the loop oscillate; below the cutoff (22) is applied exactly.
+  make the loop oscillate; below the cutoff (22) is applied exactly. (22) is a steady-state
+  inversion: at the small openings of heave compensation the chamber pressures lag (~0.2 s)
+  and the oil they release at each reversal drives the pistons 3-12 % faster than commanded,
+  which the task-space loop turns into a ~10 ms lead (README, Known limitations).
 
 The controller uses its own nominal model (``mech``, ``hyd`` rows of the default parameters),
 which may differ from the plant's. A residual ``res`` (N_RES) enters at three levels:

@@ -306,3 +306,63 @@ def test_rollout_runs_the_plant_it_is_given() -> None:
     same = rollout(CFG, ep, duration=6.0, plant=CFG)[0].metrics
     other = rollout(CFG, ep, duration=6.0, plant=heavy)[0].metrics
     assert same == nominal and other["rms_e"] != nominal["rms_e"]
+
+
+# --- why the controller leads the base motion: the feed-forward's steady-state inversion ----
+
+SINE = {"waves.kind": "sinusoid", "waves.sinusoid.pitch_amplitude": 0.0, "controller.kp": 0.0,
+        "controller.feedback": False, "sensors.clean": True}  # fmt: skip
+#: the same plant with the chamber compliance V/β a hundredth (the pressures settle 100×
+#: faster), stepped finer for the stiffer oil
+STIFF = {"hydraulics.bulk_modulus": 8.0e9, "sim.dt_phys": 2.0e-5,
+         "hydraulics.cylinder.dead_volume_a": [1.2e-5, 1.4e-5, 8.0e-6],
+         "hydraulics.cylinder.dead_volume_b": [1.2e-5, 1.4e-5, 8.0e-6]}  # fmt: skip
+
+
+def _speeds(overrides: dict) -> dict[str, np.ndarray]:
+    """Pure feed-forward on a 0.5 Hz, 50 mm heave, 10-20 s sampled at the agent rate: the
+    commanded piston speeds v_ref, the true ones C(q) q̇, and the feed-forward's own view."""
+    from heave_gym.hydraulics import AREA_A, K_VALVE, P_SUPPLY, P_TANK, pack_hydraulics
+
+    config = heave_gym.load_config(overrides={**SINE, **overrides})
+    arm = heave_gym.Manipulator(config)
+    rows = pack_hydraulics(config, arm.strokes)
+    sim = Simulation(config, 1)
+    sim.reset(0, make_base_motion(config, episode_rngs(0)[0]), episode_rngs(0)[1])
+    out: dict[str, list] = {"v_ref": [], "v": [], "v_ff": [], "s": [], "u": []}
+    for k in range(1000):
+        sim.run()
+        if k < 500:
+            continue
+        x, cs = sim.plant.state[0], sim.cs[0].copy()
+        q, qd = x[core.IQ : core.IQ + 3], x[core.IQD : core.IQD + 3]
+        v_ref = cs[ctl.CS_VREF : ctl.CS_VREF + 3]
+        p_f, u_ff = cs[ctl.CS_PF : ctl.CS_PF + 3], cs[ctl.CS_UFF : ctl.CS_UFF + 3]
+        dp = np.where(v_ref >= 0, rows[:, P_SUPPLY] - p_f, p_f - rows[:, P_TANK])
+        out["v_ref"].append(v_ref)
+        out["v"].append(np.diag(arm.cylinder_jacobian(q)) * qd)
+        out["v_ff"].append(rows[:, K_VALVE] * u_ff * np.sqrt(dp) / rows[:, AREA_A])
+        out["s"].append(x[core.IS : core.IS + 3])
+        out["u"].append(cs[ctl.CS_U : ctl.CS_U + 3])
+    return {k: np.array(v) for k, v in out.items()}
+
+
+def _gain(y: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Least-squares gain of y on x per column."""
+    return np.sum(x * y, 0) / np.sum(x * x, 0)
+
+
+@pytest.mark.slow
+def test_the_feed_forward_over_drives_by_the_chamber_compliance_it_cannot_see():
+    """The feed-forward (22) inverts its own orifice law exactly and the spool follows u, yet
+    the pistons run 3-12 % faster than commanded: at the small openings of heave compensation
+    (a few % of the spool) the chamber pressures relax with a time constant of ~0.2 s
+    (V/β over the valve's flow-pressure slope), so at each reversal the oil compressed in one
+    direction is released in the next and adds to the speed. With the compliance V/β a
+    hundredth, the gain is one within 1.5 %: physics of the plant, not a slip in the code."""
+    nominal, stiff = _speeds({}), _speeds(STIFF)
+    np.testing.assert_allclose(_gain(nominal["v_ff"], nominal["v_ref"]), 1.0, atol=1e-3)
+    np.testing.assert_allclose(_gain(nominal["s"], nominal["u"]), 1.0, atol=2e-3)
+    gain = _gain(nominal["v"], nominal["v_ref"])
+    assert np.all(gain > 1.03) and np.all(gain < 1.15), gain
+    np.testing.assert_allclose(_gain(stiff["v"], stiff["v_ref"]), 1.0, atol=0.015)
