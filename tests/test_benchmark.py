@@ -42,7 +42,8 @@ def test_resume_redoes_only_missing_corrupt_or_stale_runs(tmp_path: Path) -> Non
     stale = json.loads(files[RUNS[3].key].read_text())
     stale["digest"] = "other-parameters"
     files[RUNS[3].key].write_text(json.dumps(stale))
-    again = sweep(tmp_path)
+    with pytest.warns(RuntimeWarning, match="damaged"):  # the torn file, not the stale one
+        again = sweep(tmp_path)
     assert metrics(again) == metrics(first)
     assert files[RUNS[0].key].stat().st_mtime_ns == stamps[RUNS[0].key]  # kept, not redone
     for run in RUNS[1:]:

@@ -1,7 +1,8 @@
 """Property-based tests (hypothesis) over what a user can hand the package: parameter
 overrides within the schema, parameter files, and actions. None may crash with anything but a
 :class:`ConfigError` or ``ValueError`` naming the problem, put a NaN or inf into an observation
-or a reward, or hang (each example has a deadline)."""
+or a reward, or hang (each example has a deadline). numpy's overflow warnings at extreme
+parameter values are expected and silenced here; what counts is what reaches the user."""
 
 from __future__ import annotations
 
@@ -16,6 +17,8 @@ from hypothesis import strategies as st
 
 import heave_gym
 from heave_gym.config import ConfigError, load_config
+
+pytestmark = pytest.mark.filterwarnings("ignore::RuntimeWarning")
 
 DEFAULT = load_config()
 META = DEFAULT._meta
