@@ -54,6 +54,7 @@ CP_JOINT_ON   1     1: classical q̇_ref, 0: q̇_ref = residual only            
 CP_VALVE_ON   1     1: classical u, 0: u = residual only                        1
 CP_E          1     base point A to pitch centre e (32)                         m
 CP_PALPHA     1     pole exp(−2π f_c dt_ctrl) of the feed-forward's p_A filter  1
+CP_FFSCALE    3     effective valve flow the feed-forward inverts, ÷ nominal    1
 ============  ====  ==========================================================  ========
 
 Controller state ``cs`` (N_CS), updated in place each tick: CS_INT + 0..2 PI integrators (in
@@ -98,7 +99,8 @@ __all__ = [
 CP_KP, CP_KD, CP_K0, CP_KPV, CP_KIV, CP_WINV, CP_A, CP_HSCALE = 0, 1, 2, 3, 6, 9, 12, 15
 CP_FF, CP_FB, CP_PASSIVE, CP_TASK_ON, CP_JOINT_ON, CP_VALVE_ON, CP_E = 18, 19, 20, 21, 22, 23, 24
 CP_PALPHA = 25
-N_CP = 26
+CP_FFSCALE = 26
+N_CP = 29
 
 CS_INT, CS_TARGET, CS_XREF, CS_XERR, CS_XDREF, CS_QDREF, CS_VREF, CS_UFF, CS_U, CS_PF = (
     0, 3, 5, 7, 9, 11, 14, 17, 20, 23,
@@ -138,6 +140,7 @@ def pack_controller(config: Config) -> np.ndarray:
     cp[CP_PASSIVE] = float(c.passive)
     cp[CP_TASK_ON] = cp[CP_JOINT_ON] = cp[CP_VALVE_ON] = 1.0
     cp[CP_E] = man.e
+    cp[CP_FFSCALE : CP_FFSCALE + 3] = c.ff_flow_scale
     cp[CP_PALPHA] = math.exp(-2.0 * math.pi * c.pressure_cutoff * config.sim.dt_ctrl)
     return cp
 
@@ -256,7 +259,7 @@ def _actuator(
     v_hat = c_i * y[Y_QD + i]
     a = cp[CP_PALPHA]
     cs[CS_PF + i] = a * cs[CS_PF + i] + (1.0 - a) * y[Y_PA + i]
-    u_ff = cp[CP_FF] * valve_opening_for_speed(v_ref, cs[CS_PF + i], hyd_row)
+    u_ff = cp[CP_FF] * valve_opening_for_speed(v_ref, cs[CS_PF + i], hyd_row) / cp[CP_FFSCALE + i]
     err = v_ref - v_hat
     fb = cp[CP_FB]
     u = cp[CP_VALVE_ON] * (u_ff + fb * (cp[CP_KPV + i] * err + cs[CS_INT + i])) + res[RES_VALVE + i]

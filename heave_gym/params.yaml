@@ -150,6 +150,7 @@ controller:
   valve_kp: {value: [0.3154, 0.6308, 0.2464], unit: s/m, source: "assumed: PI proportional gain on cylinder velocity error (Fig. 5), 0.1x the feed-forward slope (22) at half supply; tuned"}
   valve_ki: {value: [0.3154, 0.6308, 0.2464], unit: 1/m, source: "assumed: PI integral gain on cylinder velocity error (Fig. 5), valve_kp / (1 s); tuned"}
   pressure_cutoff: {value: 2.0, unit: Hz, source: "assumed: low-pass of the measured p_A in the feed-forward (22); far below the 8-12 Hz hydraulic modes, above the 0.3-1 Hz waves", gt: 0.0}
+  ff_flow_scale: {value: [1.0, 1.0, 1.0], unit: "1", source: "assumed: the valve flow the feed-forward (22) inverts, as a factor on the nominal; 1 is the paper's (22). scripts/tune_controller.py --calibrate-ff measures it as the pistons' speed per commanded speed under the feed-forward alone on training seeds (at heave compensation's small openings the chambers' compliance adds to the orifice flow: README, Known limitations)", gt: 0.5, max: 2.0}
   weighted: {value: true, unit: "1", source: "paper (11)-(12): weighted pseudo-inverse; false = unweighted ablation"}
   nullspace: {value: true, unit: "1", source: "paper (13)-(16): null-space joint-limit avoidance; false = ablation"}
   feedforward: {value: true, unit: "1", source: "paper (22), Fig. 5: valve feed-forward; false = PI-only ablation"}

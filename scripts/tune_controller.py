@@ -6,7 +6,14 @@ the nominal plant and on two corners of the domain-randomisation box ``env.rando
 (heaviest payload, softest oil, fastest valves, least friction; and the opposite corner), the
 controller keeping its nominal model, whichever is worst: gains on the edge of a hydraulic
 resonance score badly, so the winner keeps its stability margin over the plants an agent is
-later compared on. Stages:
+later compared on. With ``--calibrate-ff``, first the feed-forward's valve flow is calibrated
+(``controller.ff_flow_scale``; without it the parameter file's value is kept): under the
+feed-forward alone (K_p = 0, no PI) on the training
+seeds of both sea states, nominal plant, the least-squares gain of each piston's true speed on
+its commanded one, applied and measured again (the second pass reports what is left). At the
+few-% openings of heave compensation the chambers' compliance adds to the orifice flow, so the
+pistons run faster than the steady-state inversion (22) expects (README, Known limitations).
+Then the stages, with that calibration:
 
 1. task-space gains K_p, K_d and the null-space gain k_0, valve PI at the starting guess;
 2. the valve PI, parametrised per joint as k_p,i = g · s_i (s_i the feed-forward slope
@@ -36,11 +43,13 @@ import numpy as np
 from tqdm import tqdm
 
 import heave_gym
-from heave_gym.controller import pack_controller
+from heave_gym import core
+from heave_gym.controller import CS_VREF, pack_controller
 from heave_gym.evaluation import Episode, rollout, split_seeds
 from heave_gym.hydraulics import AREA_A, K_VALVE, P_SUPPLY
 from heave_gym.io import write_json, write_text
 from heave_gym.plant import Plant
+from heave_gym.simulation import Simulation, start_episode
 
 OUT = Path("results/tuning")
 PRESETS = ("moderate", "rough")
@@ -76,16 +85,52 @@ def perturbed_plants(config: heave_gym.Config) -> dict[str, dict]:
     }  # fmt: skip
 
 
+def piston_gain(config: heave_gym.Config, seeds: list[int], duration: float) -> np.ndarray:
+    """Per cylinder, the least-squares gain of the true piston speed C(q) q̇ on the commanded
+    v_ref under the feed-forward alone, pooled over PRESETS × ``seeds`` after the ramp-in,
+    sampled at the agent rate."""
+    config = config.replace({"controller.kp": 0.0, "controller.feedback": False})
+    runs = [(p, s) for p in PRESETS for s in seeds]
+    sim = Simulation(config, len(runs))
+    for i, (preset, seed) in enumerate(runs):
+        start_episode(sim, i, seed, preset)
+    arm = heave_gym.Manipulator(config)
+    num, den = np.zeros(3), np.zeros(3)
+    for k in range(round(duration / config.sim.dt_agent)):
+        sim.run()
+        if (k + 1) * config.sim.dt_agent <= config.waves.ramp_time:
+            continue
+        x = sim.plant.state
+        for i in range(len(runs)):
+            q, qd = x[i, core.IQ : core.IQ + 3], x[i, core.IQD : core.IQD + 3]
+            v = np.diag(arm.cylinder_jacobian(q)) * qd
+            v_ref = sim.cs[i, CS_VREF : CS_VREF + 3]
+            num += v * v_ref
+            den += v_ref * v_ref
+    return num / den
+
+
+def calibrate(config: heave_gym.Config, seeds: list[int], duration: float) -> tuple[list, list]:
+    """``controller.ff_flow_scale``: the piston gain at scale 1, then the gain left with it."""
+    gain = piston_gain(config.replace({"controller.ff_flow_scale": [1.0, 1.0, 1.0]}), seeds,
+                       duration)  # fmt: skip
+    scale = [float(v) for v in np.round(gain, 3)]
+    left = piston_gain(config.replace({"controller.ff_flow_scale": scale}), seeds, duration)
+    return scale, [float(v) for v in left]
+
+
 def ff_slopes(config: heave_gym.Config) -> np.ndarray:
     """s_i = A_A / (K_v √(p_S/2)): valve opening per piston speed of (22), s/m."""
     hyd = Plant(config, 1).hyd[0]
     return hyd[:, AREA_A] / (hyd[:, K_VALVE] * np.sqrt(0.5 * hyd[:, P_SUPPLY]))
 
 
-def overrides(c: dict[str, float], slopes: np.ndarray) -> dict[str, object]:
-    """Parameter-file overrides of a candidate (kp, kd, k0, g, T)."""
+def overrides(c: dict[str, float], slopes: np.ndarray, ff_scale: list) -> dict[str, object]:
+    """Parameter-file overrides of a candidate (kp, kd, k0, g, T) with the calibrated
+    feed-forward flow ``ff_scale``."""
     kpv = c["g"] * slopes
     return {
+        "controller.ff_flow_scale": ff_scale,
         "controller.kp": c["kp"],
         "controller.kd": c["kd"],
         "controller.k0": c["k0"],
@@ -102,8 +147,8 @@ def score(
     margin: float,
 ) -> list[dict[str, float]]:
     """Every candidate's mean RMS‖e‖, worst margin and saturation over presets × seeds."""
-    slopes = ff_slopes(config)
-    cps = [pack_controller(heave_gym.load_config(overrides=overrides(c, slopes))) for c in cands]
+    slopes, scale = ff_slopes(config), list(config.controller.ff_flow_scale)
+    cps = [pack_controller(config.replace(overrides(c, slopes, scale))) for c in cands]
     episodes = [
         Episode(p, s, cps[i], str(i)) for i, c in enumerate(cands) for p in PRESETS for s in seeds
     ]
@@ -175,11 +220,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=30.0, help="episode length, s")
     parser.add_argument("--margin", type=float, default=0.05, help="smallest joint margin")
     parser.add_argument("--out", type=Path, default=OUT, help=f"output folder (default {OUT})")
+    parser.add_argument(
+        "--calibrate-ff", action="store_true", help="calibrate controller.ff_flow_scale first"
+    )
     args = parser.parse_args(argv)
     config = heave_gym.load_config()
     seeds = split_seeds("train", args.seeds)
     start = {"kp": 5.0, "kd": 0.0, "k0": 0.5, "g": 0.1, "T": 0.2}
     t0 = time.perf_counter()
+    scale, left = list(config.controller.ff_flow_scale), None
+    if args.calibrate_ff:
+        scale, left = calibrate(config, seeds, args.duration)
+        print(f"feed-forward flow scale {scale} (gain left {np.round(left, 3).tolist()})",
+              file=sys.stderr)  # fmt: skip
+        config = config.replace({"controller.ff_flow_scale": scale})
     stages: list[list[dict[str, float]]] = []
     for k in (1, 2, 3):
         axes = STAGE1 if k == 1 else STAGE2 if k == 2 else refine(start)
@@ -188,9 +242,12 @@ def main(argv: list[str] | None = None) -> int:
         stages.append(rows)
         start = {key: best(rows)[key] for key in start}
     win = best(stages[-1])
-    chosen = overrides(win, ff_slopes(config))
+    chosen = overrides(win, ff_slopes(config), scale)
+    if not args.calibrate_ff:
+        chosen.pop("controller.ff_flow_scale")  # the file's own value, not a result
+    extra = {"ff_flow_scale": scale, "piston_gain_left": left} if args.calibrate_ff else {}
     write_json(args.out / "tuning.json", {"score": "mean rms_e, mm", "presets": list(PRESETS),
-               "seeds": seeds, "duration": args.duration, "margin": args.margin,
+               "seeds": seeds, "duration": args.duration, "margin": args.margin, **extra,
                "best": win, "overrides": chosen, "stages": stages})  # fmt: skip
     write_text(args.out / "tuning.md", markdown(stages))
     print(f"best: RMS {win['rms_e']:.3f} mm after {time.perf_counter() - t0:.0f} s; params.yaml:")

@@ -366,3 +366,6 @@ def test_the_feed_forward_over_drives_by_the_chamber_compliance_it_cannot_see():
     gain = _gain(nominal["v"], nominal["v_ref"])
     assert np.all(gain > 1.03) and np.all(gain < 1.15), gain
     np.testing.assert_allclose(_gain(stiff["v"], stiff["v_ref"]), 1.0, atol=0.015)
+    # controller.ff_flow_scale at the measured gain calibrates the feed-forward back to one
+    calibrated = _speeds({"controller.ff_flow_scale": [float(g) for g in gain]})
+    np.testing.assert_allclose(_gain(calibrated["v"], calibrated["v_ref"]), 1.0, atol=0.02)
