@@ -48,13 +48,11 @@ def compile_notice(parallel: bool = False) -> None:
 
     if _notice["given"]:
         return
-    entries = [core.advance_closed_loop, core.advance_closed_loop_parallel]
-    cached = [_cached(entry) for entry in entries]
-    needed = [not ok for ok, use in zip(cached, (True, parallel), strict=True) if use]
-    seconds = 0
-    for _ in range(sum(needed)):
-        seconds += COMPILE_SECONDS["second" if any(cached) or seconds else "first"]
-    if seconds:
+    serial, threaded = _cached(core.advance_closed_loop), _cached(core.advance_closed_loop_parallel)
+    missing = (not serial) + (parallel and not threaded)
+    if missing:  # the first entry compiled brings the per-tick stages with it
+        first = "second" if serial or threaded else "first"
+        seconds = COMPILE_SECONDS[first] + (missing - 1) * COMPILE_SECONDS["second"]
         _notice["given"] = True
         print(f"heave-gym: compiling the simulation kernels, about {seconds} s, once per "
               "install (later runs load them from the cache)",

@@ -539,7 +539,7 @@ def evaluate(
 def _trained_env_kwargs(path: Path, overrides: dict[str, Any] | None) -> dict[str, Any]:
     """The environment arguments a model was trained with (``model.json``), with
     ``overrides`` on top; the training's sea-state mix is left out (evaluation sets it)."""
-    kwargs = {**read_metadata(path)["env_kwargs"], **(overrides or {})}  # checked a dict
+    kwargs = {**read_metadata(path)["env_kwargs"], **(overrides or {})}
     return {k: v for k, v in kwargs.items() if k in ENV_ARGS and k != "sea_state"}
 
 

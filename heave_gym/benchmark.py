@@ -226,7 +226,7 @@ def _damaged(path: Path, why: str) -> None:
 
 
 def _trace_ok(out: Path, run: Run, record: dict[str, Any]) -> bool:
-    """The run's trace exists and is the one its record was written with (same bytes)."""
+    """The run's trace exists and is the one its record was written with (same numbers)."""
     path = _trace_path(out, run)
     if not path.exists():
         return False

@@ -33,7 +33,7 @@ from heave_gym import __version__
 from heave_gym._jit import compile_notice
 from heave_gym.config import Config, ConfigError, load_config
 from heave_gym.controller import ABLATIONS
-from heave_gym.evaluation import SPLITS, episode_steps, split_seeds
+from heave_gym.evaluation import MAX_SEEDS, episode_steps, split_seeds
 from heave_gym.io import write_atomic
 from heave_gym.waves import make_base_motion, seastate_summary
 
@@ -43,7 +43,6 @@ if TYPE_CHECKING:
 __all__ = ["build_parser", "main", "plot_seastates", "seastate_table"]
 
 PLOT_DT = 0.01  # s, sampling of the plotted motion (the fastest lab-scale wave is ~2 Hz)
-MAX_SEEDS = min(b - a for a, b in zip(SPLITS.values(), list(SPLITS.values())[1:], strict=False))
 
 
 class UsageError(Exception):
@@ -709,7 +708,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     _checked_steps(make_config(None, {}), args.duration)
     overrides = {} if args.randomize is None else {"randomize": args.randomize == "on"}
     out = args.out
-    _writable(out)
+    _writable(out)  # before any model is loaded
     models = " and ".join(str(m) for m in (args.model, args.pure_model) if m)
     print(f"heave-gym evaluate: loading {models} (stable-baselines3 zips hold pickled objects, "
           "which can run code: load only files you trust)", file=sys.stderr)  # fmt: skip

@@ -36,6 +36,7 @@ __all__ = [
 #: Disjoint wave-seed ranges: held-out evaluation (benchmark, agents' evaluation), validation
 #: (evaluation during training) and training (gain search, RL training).
 SPLITS = {"test": 0, "validation": 10_000, "train": 100_000}
+MAX_SEEDS = 10_000  #: the most seeds one split gives (the gap from test to validation)
 
 #: columns of an agent-rate trace: time, the tick log's last row, chamber pressures, base
 TRACE_NAMES = ("t", *core.LOG_NAMES, "pA1", "pA2", "pA3", "pB1", "pB2", "pB3", "h", "phi")
@@ -47,8 +48,8 @@ def split_seeds(split: str, n: int) -> list[int]:
     """The first ``n`` wave seeds of ``split`` (test, validation or train)."""
     if split not in SPLITS:
         raise ValueError(f"split: {split!r} is not one of {', '.join(SPLITS)}")
-    if not 0 < n <= 10_000:
-        raise ValueError(f"n: expected 1..10000 seeds, got {n}")
+    if not 0 < n <= MAX_SEEDS:
+        raise ValueError(f"n: expected 1..{MAX_SEEDS} seeds, got {n}")
     return list(range(SPLITS[split], SPLITS[split] + n))
 
 

@@ -275,10 +275,10 @@ def _finish(
     """:meth:`Task.finish` for N environments."""
     raw = np.empty(26 + prev.shape[1])
     n_ticks = log.shape[1]
-    all_finite = True
+    all_ok = True
     for e in range(x.shape[0]):
         ok = core.finite(x[e])
-        all_finite &= ok
+        all_ok &= ok
         steps[e] += 1
         time[e] = steps[e] * rw[12]
         for i in range(a.shape[1]):
@@ -286,7 +286,7 @@ def _finish(
         if ok:
             tracking, action, margin = _reward_row(log[e], a[e], rw)
             ok = abs(tracking + action + margin) <= REWARD_LIMIT  # else diverging: finite, huge
-            all_finite &= ok
+            all_ok &= ok
         terminated[e] = not ok
         if ok:
             terms[0, e], terms[1, e], terms[2, e] = tracking, action, margin
@@ -299,4 +299,4 @@ def _finish(
             terms[0, e] = terms[1, e] = terms[2, e] = 0.0
             reward[e] = -rw[10]
             truncated[e] = False
-    return all_finite
+    return all_ok

@@ -125,12 +125,10 @@ def ff_slopes(config: heave_gym.Config) -> np.ndarray:
     return hyd[:, AREA_A] / (hyd[:, K_VALVE] * np.sqrt(0.5 * hyd[:, P_SUPPLY]))
 
 
-def overrides(c: dict[str, float], slopes: np.ndarray, ff_scale: list) -> dict[str, object]:
-    """Parameter-file overrides of a candidate (kp, kd, k0, g, T) with the calibrated
-    feed-forward flow ``ff_scale``."""
+def overrides(c: dict[str, float], slopes: np.ndarray) -> dict[str, object]:
+    """Parameter-file overrides of a candidate (kp, kd, k0, g, T)."""
     kpv = c["g"] * slopes
     return {
-        "controller.ff_flow_scale": ff_scale,
         "controller.kp": c["kp"],
         "controller.kd": c["kd"],
         "controller.k0": c["k0"],
@@ -147,8 +145,8 @@ def score(
     margin: float,
 ) -> list[dict[str, float]]:
     """Every candidate's mean RMS‖e‖, worst margin and saturation over presets × seeds."""
-    slopes, scale = ff_slopes(config), list(config.controller.ff_flow_scale)
-    cps = [pack_controller(config.replace(overrides(c, slopes, scale))) for c in cands]
+    slopes = ff_slopes(config)  # config carries the feed-forward flow scale, if calibrated
+    cps = [pack_controller(config.replace(overrides(c, slopes))) for c in cands]
     episodes = [
         Episode(p, s, cps[i], str(i)) for i, c in enumerate(cands) for p in PRESETS for s in seeds
     ]
@@ -228,12 +226,13 @@ def main(argv: list[str] | None = None) -> int:
     seeds = split_seeds("train", args.seeds)
     start = {"kp": 5.0, "kd": 0.0, "k0": 0.5, "g": 0.1, "T": 0.2}
     t0 = time.perf_counter()
-    scale, left = list(config.controller.ff_flow_scale), None
+    calibration: dict[str, object] = {}
     if args.calibrate_ff:
         scale, left = calibrate(config, seeds, args.duration)
         print(f"feed-forward flow scale {scale} (gain left {np.round(left, 3).tolist()})",
               file=sys.stderr)  # fmt: skip
         config = config.replace({"controller.ff_flow_scale": scale})
+        calibration = {"ff_flow_scale": scale, "piston_gain_left": left}
     stages: list[list[dict[str, float]]] = []
     for k in (1, 2, 3):
         axes = STAGE1 if k == 1 else STAGE2 if k == 2 else refine(start)
@@ -242,12 +241,11 @@ def main(argv: list[str] | None = None) -> int:
         stages.append(rows)
         start = {key: best(rows)[key] for key in start}
     win = best(stages[-1])
-    chosen = overrides(win, ff_slopes(config), scale)
-    if not args.calibrate_ff:
-        chosen.pop("controller.ff_flow_scale")  # the file's own value, not a result
-    extra = {"ff_flow_scale": scale, "piston_gain_left": left} if args.calibrate_ff else {}
+    chosen = overrides(win, ff_slopes(config))
+    if calibration:
+        chosen = {"controller.ff_flow_scale": calibration["ff_flow_scale"], **chosen}
     write_json(args.out / "tuning.json", {"score": "mean rms_e, mm", "presets": list(PRESETS),
-               "seeds": seeds, "duration": args.duration, "margin": args.margin, **extra,
+               "seeds": seeds, "duration": args.duration, "margin": args.margin, **calibration,
                "best": win, "overrides": chosen, "stages": stages})  # fmt: skip
     write_text(args.out / "tuning.md", markdown(stages))
     print(f"best: RMS {win['rms_e']:.3f} mm after {time.perf_counter() - t0:.0f} s; params.yaml:")
