@@ -254,7 +254,8 @@ def _floats(text: str) -> list[float]:
     return values
 
 
-def _assignment(text: str) -> tuple[str, object]:
+def assignment(text: str) -> tuple[str, object]:
+    """KEY=VALUE (the value YAML) as (key, value): the ``--set`` option of commands and scripts."""
     key, sep, value = text.partition("=")
     if not sep or not key.strip():
         raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
@@ -292,7 +293,7 @@ def _sweep_options(p: argparse.ArgumentParser, seeds: int, out: str) -> None:
     p.add_argument(
         "--set",
         dest="overrides",
-        type=_assignment,
+        type=assignment,
         action="append",
         default=[],
         metavar="KEY=VALUE",

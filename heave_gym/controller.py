@@ -110,13 +110,15 @@ N_CS = 26
 RES_TASK, RES_JOINT, RES_VALVE = 0, 2, 5
 N_RES = 8
 
-#: Named ablations of DESIGN.md, as overrides of the ``controller`` section.
-ABLATIONS: dict[str, dict[str, bool]] = {
+#: Named ablations, as overrides of the ``controller`` section (``nominal_ff``: the feed-forward
+#: (22) on the catalogue valve flow, without the calibration ``controller.ff_flow_scale``).
+ABLATIONS: dict[str, dict[str, object]] = {
     "classical": {},
     "unweighted": {"controller.weighted": False},
     "no_nullspace": {"controller.nullspace": False},
     "pi_only": {"controller.feedforward": False},
     "ff_only": {"controller.feedback": False},
+    "nominal_ff": {"controller.ff_flow_scale": [1.0, 1.0, 1.0]},
     "passive": {"controller.passive": True},
 }
 

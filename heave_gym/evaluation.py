@@ -18,9 +18,10 @@ import numpy as np
 from heave_gym import core
 from heave_gym.batch import EnvBatch
 from heave_gym.config import Config
-from heave_gym.metrics import error_metrics, joint_margin
+from heave_gym.metrics import HeaveResponse, error_metrics, heave_response, joint_margin
 from heave_gym.plant import Plant
-from heave_gym.simulation import Simulation, start_episode
+from heave_gym.simulation import Simulation, episode_rngs, start_episode
+from heave_gym.waves import make_base_motion
 
 __all__ = [
     "SPLITS",
@@ -30,6 +31,7 @@ __all__ = [
     "episode_steps",
     "evaluate_policy",
     "rollout",
+    "sinusoid_response",
     "split_seeds",
 ]
 
@@ -212,3 +214,28 @@ def rollout(
         chunk = episodes[start : start + batch]
         results += _batch(config, chunk, n_steps, keep_trace, tick, plant)
     return results
+
+
+#: the window :func:`sinusoid_response` fits, s: after the 5 s ramp-in and the loop's transient
+SINUSOID_FIT = (10.0, 30.0)
+
+
+def sinusoid_response(config: Config) -> tuple[float, HeaveResponse]:
+    """One episode of ``config`` (its ``waves`` the sinusoid source): the RMS of the vertical
+    tool-point error (mm) over :data:`SINUSOID_FIT` and its
+    :func:`heave_gym.metrics.heave_response` for the heave of ``waves.sinusoid``."""
+    if config.waves.kind != "sinusoid":
+        raise ValueError(f"waves.kind: sinusoid_response needs sinusoid, not {config.waves.kind}")
+    sim = Simulation(config, 1)
+    waves, sensors, _ = episode_rngs(0)
+    sim.reset(0, make_base_motion(config, waves), sensors)
+    n = round(SINUSOID_FIT[1] / config.sim.dt_agent)
+    log = np.concatenate([sim.run() for _ in range(n)], axis=1)[0]
+    t = config.sim.dt_ctrl * np.arange(1, log.shape[0] + 1)  # row k: the error at t_{k+1}
+    keep = t > SINUSOID_FIT[0]
+    e_y, sine = log[keep, core.LOG_E + 1], config.waves.sinusoid
+    fit = heave_response(
+        t[keep], e_y, sine.heave_amplitude, 2.0 * np.pi * sine.heave_frequency,
+        sine.heave_phase, config.controller.kp, config.sensors.mru_latency * config.sim.dt_ctrl,
+    )  # fmt: skip
+    return 1e3 * float(np.sqrt(np.mean(e_y**2))), fit

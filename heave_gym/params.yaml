@@ -148,9 +148,9 @@ controller:
   kd: {value: 0.0, unit: "1", source: "assumed: task-space velocity gain K_d (Fig. 6); tuned", min: 0.0}
   k0: {value: 1.4, unit: 1/s, source: "assumed: null-space gain k_0 of q0_dot = -k_0 dh/dq, (13)-(15); tuned", min: 0.0}
   valve_kp: {value: [0.3154, 0.6308, 0.2464], unit: s/m, source: "assumed: PI proportional gain on cylinder velocity error (Fig. 5), 0.1x the feed-forward slope (22) at half supply; tuned"}
-  valve_ki: {value: [0.3154, 0.6308, 0.2464], unit: 1/m, source: "assumed: PI integral gain on cylinder velocity error (Fig. 5), valve_kp / (1 s); tuned"}
+  valve_ki: {value: [1.5771, 3.1541, 1.2321], unit: 1/m, source: "assumed: PI integral gain on cylinder velocity error (Fig. 5), valve_kp / (0.2 s); tuned"}
   pressure_cutoff: {value: 2.0, unit: Hz, source: "assumed: low-pass of the measured p_A in the feed-forward (22); far below the 8-12 Hz hydraulic modes, above the 0.3-1 Hz waves", gt: 0.0}
-  ff_flow_scale: {value: [1.0, 1.0, 1.0], unit: "1", source: "assumed: the valve flow the feed-forward (22) inverts, as a factor on the nominal; 1 is the paper's (22). scripts/tune_controller.py --calibrate-ff measures it as the pistons' speed per commanded speed under the feed-forward alone on training seeds (at heave compensation's small openings the chambers' compliance adds to the orifice flow: README, Known limitations)", gt: 0.5, max: 2.0}
+  ff_flow_scale: {value: [1.1, 1.075, 1.052], unit: "1", source: "calibrated: the valve flow the feed-forward (22) inverts, as a factor on the nominal (1: the catalogue flow, the ablation nominal_ff). scripts/tune_controller.py --calibrate-ff measures it as the pistons' speed per commanded speed under the feed-forward of the base motion alone on training seeds: at heave compensation's small openings the chambers' compliance adds to the orifice flow (README, The classical controller)", gt: 0.5, max: 2.0}
   weighted: {value: true, unit: "1", source: "paper (11)-(12): weighted pseudo-inverse; false = unweighted ablation"}
   nullspace: {value: true, unit: "1", source: "paper (13)-(16): null-space joint-limit avoidance; false = ablation"}
   feedforward: {value: true, unit: "1", source: "paper (22), Fig. 5: valve feed-forward; false = PI-only ablation"}

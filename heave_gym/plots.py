@@ -59,9 +59,10 @@ _COLOURS = {
     "unweighted": "tab:green",
     "pi_only": "tab:purple",
     "ff_only": "tab:brown",
+    "nominal_ff": "tab:red",
     "passive": "0.45",
 }
-_SPARE = ("tab:red", "tab:pink", "tab:olive", "tab:cyan")
+_SPARE = ("tab:pink", "tab:olive", "tab:cyan")
 _NAN_GREY = "0.85"
 
 _NO_RATIO = {"passive": "reference\n(0 by definition)"}  # a controller's missing-ratio label

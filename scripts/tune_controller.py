@@ -8,9 +8,11 @@ controller keeping its nominal model, whichever is worst: gains on the edge of a
 resonance score badly, so the winner keeps its stability margin over the plants an agent is
 later compared on. With ``--calibrate-ff``, first the feed-forward's valve flow is calibrated
 (``controller.ff_flow_scale``; without it the parameter file's value is kept): under the
-feed-forward alone (K_p = 0, no PI) on the training
-seeds of both sea states, nominal plant, the least-squares gain of each piston's true speed on
-its commanded one, applied and measured again (the second pass reports what is left). At the
+feed-forward of the base motion alone (K_p = 0, no PI, no null-space motion, so that no gain
+of the parameter file enters) on the training seeds of both sea states, nominal plant, the
+least-squares gain of each piston's true speed on its commanded one, applied and measured
+again (what is left), and reported at the winner's gains too (where the null-space motion
+adds larger openings, the telescope's most). At the
 few-% openings of heave compensation the chambers' compliance adds to the orifice flow, so the
 pistons run faster than the steady-state inversion (22) expects (README, Known limitations).
 Then the stages, with that calibration:
@@ -24,9 +26,9 @@ Candidates whose smallest joint margin falls below ``--margin`` (fraction of the
 are infeasible. The script writes ``tuning.json`` and ``tuning.md`` (every candidate's score)
 into ``--out`` (default ``results/tuning``) and prints the winner as parameter-file lines; the
 default ``params.yaml`` carries them, and ``tests/test_controller.py`` checks that it does. The
-committed table was made with ``--out baselines/results/tuning``.
+committed table was made with ``--calibrate-ff --out baselines/results/tuning``.
 
-    python scripts/tune_controller.py            # ~2-4 min on 2 cores
+    python scripts/tune_controller.py --calibrate-ff     # ~2-3 min on 2 cores
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from tqdm import tqdm
@@ -85,11 +88,15 @@ def perturbed_plants(config: heave_gym.Config) -> dict[str, dict]:
     }  # fmt: skip
 
 
-def piston_gain(config: heave_gym.Config, seeds: list[int], duration: float) -> np.ndarray:
+def piston_gain(
+    config: heave_gym.Config, seeds: list[int], duration: float, k0: float = 0.0
+) -> np.ndarray:
     """Per cylinder, the least-squares gain of the true piston speed C(q) q̇ on the commanded
-    v_ref under the feed-forward alone, pooled over PRESETS × ``seeds`` after the ramp-in,
-    sampled at the agent rate."""
-    config = config.replace({"controller.kp": 0.0, "controller.feedback": False})
+    v_ref under the feed-forward of the base motion alone (K_p, K_d and the PI off, the
+    null-space gain ``k0``, 0 by default: no gain of the parameter file enters), pooled over
+    PRESETS × ``seeds`` after the ramp-in, sampled at the agent rate."""
+    config = config.replace({"controller.kp": 0.0, "controller.kd": 0.0, "controller.k0": k0,
+                             "controller.feedback": False})  # fmt: skip
     runs = [(p, s) for p in PRESETS for s in seeds]
     sim = Simulation(config, len(runs))
     for i, (preset, seed) in enumerate(runs):
@@ -193,16 +200,27 @@ def grid(base: dict[str, float], axes: dict[str, list[float]]) -> list[dict[str,
     return [base | dict(zip(keys, vals, strict=True)) for vals in itertools.product(*axes.values())]
 
 
-def markdown(stages: list[list[dict[str, float]]]) -> str:
+def markdown(stages: list[list[dict[str, float]]], calibration: dict[str, object]) -> str:
     cols = ["kp", "kd", "k0", "g", "T", "rms_e", "min_margin", "saturation", "feasible"]
+    command = "python scripts/tune_controller.py" + (" --calibrate-ff" if calibration else "")
     lines = ["# Gain search of the classical controller", ""]
     lines += [
         f"Score: mean RMS‖e‖ (mm) over {', '.join(PRESETS)} × the training seeds, the worse "
         "of the nominal plant and two corners of the randomisation box (env.randomize: heavy, "
         "soft, fast valves, worn seals; light, stiff, slow valves, new seals); min_margin and "
-        "saturation are the worst over the three. Produced by `python scripts/tune_controller.py`.",
+        f"saturation are the worst over the three. Produced by `{command}`.",
         "",
     ]
+    if calibration:
+        left = [round(float(v), 4) for v in calibration["piston_gain_left"]]
+        at = [round(float(v), 4) for v in calibration["piston_gain_at_winner"]]
+        lines += [
+            f"Feed-forward flow scale (controller.ff_flow_scale): {calibration['ff_flow_scale']}, "
+            "measured under the feed-forward of the base motion alone (K_p, k_0 and the PI "
+            f"off); the pistons' speed per commanded speed left with it: {left}; at the "
+            f"winner's gains (the null-space motion included): {at}.",
+            "",
+        ]
     for k, rows in enumerate(stages, 1):
         lines += [f"## Stage {k}", "", "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
         for r in sorted(rows, key=lambda r: r["rms_e"]):
@@ -226,7 +244,7 @@ def main(argv: list[str] | None = None) -> int:
     seeds = split_seeds("train", args.seeds)
     start = {"kp": 5.0, "kd": 0.0, "k0": 0.5, "g": 0.1, "T": 0.2}
     t0 = time.perf_counter()
-    calibration: dict[str, object] = {}
+    calibration: dict[str, Any] = {}
     if args.calibrate_ff:
         scale, left = calibrate(config, seeds, args.duration)
         print(f"feed-forward flow scale {scale} (gain left {np.round(left, 3).tolist()})",
@@ -244,10 +262,12 @@ def main(argv: list[str] | None = None) -> int:
     chosen = overrides(win, ff_slopes(config))
     if calibration:
         chosen = {"controller.ff_flow_scale": calibration["ff_flow_scale"], **chosen}
+        at_winner = piston_gain(config.replace(chosen), seeds, args.duration, win["k0"])
+        calibration["piston_gain_at_winner"] = [float(v) for v in at_winner]
     write_json(args.out / "tuning.json", {"score": "mean rms_e, mm", "presets": list(PRESETS),
                "seeds": seeds, "duration": args.duration, "margin": args.margin, **calibration,
                "best": win, "overrides": chosen, "stages": stages})  # fmt: skip
-    write_text(args.out / "tuning.md", markdown(stages))
+    write_text(args.out / "tuning.md", markdown(stages, calibration))
     print(f"best: RMS {win['rms_e']:.3f} mm after {time.perf_counter() - t0:.0f} s; params.yaml:")
     for key, value in chosen.items():
         print(f"  {key}: {value}")

@@ -190,8 +190,14 @@ def steady_speed(joint: int, qd_cmd: float, overrides: dict) -> float:
 
 @pytest.mark.parametrize("joint, qd_cmd", [(0, 0.1), (0, -0.1), (1, 0.1), (1, -0.1), (2, 0.05)])
 def test_feedforward_alone_gives_the_commanded_speed(joint: int, qd_cmd: float) -> None:
-    speed = steady_speed(joint, qd_cmd, {"controller.feedback": False, "sensors.clean": True})
+    """In steady motion (22) on the catalogue flow gives the commanded speed; the calibrated
+    flow (the default, for the small reversing openings of heave compensation) that speed over
+    its scale."""
+    alone = {"controller.feedback": False, "sensors.clean": True}
+    speed = steady_speed(joint, qd_cmd, {**alone, **ctl.ABLATIONS["nominal_ff"]})
     assert speed == pytest.approx(qd_cmd, rel=0.05)
+    calibrated = steady_speed(joint, qd_cmd, alone)
+    assert calibrated == pytest.approx(speed / CFG.controller.ff_flow_scale[joint], rel=0.01)
 
 
 def test_ablations_pack_as_named() -> None:
@@ -203,6 +209,8 @@ def test_ablations_pack_as_named() -> None:
     assert packed["no_nullspace"][ctl.CP_K0] == 0.0 < ref[ctl.CP_K0]
     assert packed["pi_only"][ctl.CP_FF] == 0.0 and packed["ff_only"][ctl.CP_FB] == 0.0
     assert packed["passive"][ctl.CP_PASSIVE] == 1.0 and ref[ctl.CP_PASSIVE] == 0.0
+    np.testing.assert_array_equal(packed["nominal_ff"][ctl.CP_FFSCALE : ctl.CP_FFSCALE + 3], 1.0)
+    assert np.all(ref[ctl.CP_FFSCALE : ctl.CP_FFSCALE + 3] != 1.0)
     for name, cp in packed.items():  # each ablation differs from classical in its own entries
         assert name == "classical" or np.any(cp != ref)
 
@@ -311,7 +319,8 @@ def test_rollout_runs_the_plant_it_is_given() -> None:
 # --- why the controller leads the base motion: the feed-forward's steady-state inversion ----
 
 SINE = {"waves.kind": "sinusoid", "waves.sinusoid.pitch_amplitude": 0.0, "controller.kp": 0.0,
-        "controller.feedback": False, "sensors.clean": True}  # fmt: skip
+        "controller.feedback": False, "sensors.clean": True,
+        **ctl.ABLATIONS["nominal_ff"]}  # fmt: skip
 #: the same plant with the chamber compliance V/β a hundredth (the pressures settle 100×
 #: faster), stepped finer for the stiffer oil
 STIFF = {"hydraulics.bulk_modulus": 8.0e9, "sim.dt_phys": 2.0e-5,
@@ -329,11 +338,12 @@ def _speeds(overrides: dict) -> dict[str, np.ndarray]:
     rows = pack_hydraulics(config, arm.strokes)
     sim = Simulation(config, 1)
     sim.reset(0, make_base_motion(config, episode_rngs(0)[0]), episode_rngs(0)[1])
-    out: dict[str, list] = {"v_ref": [], "v": [], "v_ff": [], "s": [], "u": []}
+    out: dict[str, list] = {"t": [], "v_ref": [], "v": [], "v_ff": [], "s": [], "u": []}
     for k in range(1000):
         sim.run()
         if k < 500:
             continue
+        out["t"].append(sim.time[0])
         x, cs = sim.plant.state[0], sim.cs[0].copy()
         q, qd = x[core.IQ : core.IQ + 3], x[core.IQD : core.IQD + 3]
         v_ref = cs[ctl.CS_VREF : ctl.CS_VREF + 3]
@@ -352,10 +362,19 @@ def _gain(y: np.ndarray, x: np.ndarray) -> np.ndarray:
     return np.sum(x * y, 0) / np.sum(x * x, 0)
 
 
+def _advance(run: dict[str, np.ndarray], y: str, x: str) -> np.ndarray:
+    """Per column, how far (s) y runs ahead of x at the heave's 0.5 Hz: the phase of their
+    complex amplitudes' ratio over ω."""
+    omega = 2.0 * math.pi * 0.5
+    rot = np.exp(-1j * omega * run["t"])[:, None]
+    return np.angle(np.mean(run[y] * rot, 0) / np.mean(run[x] * rot, 0)) / omega
+
+
 @pytest.mark.slow
 def test_the_feed_forward_over_drives_by_the_chamber_compliance_it_cannot_see():
-    """The feed-forward (22) inverts its own orifice law exactly and the spool follows u, yet
-    the pistons run 3-12 % faster than commanded: at the small openings of heave compensation
+    """The feed-forward (22) on the catalogue valve flow (the ``nominal_ff`` ablation) inverts
+    its own orifice law exactly and the spool follows u, yet the pistons run 3-12 % faster than
+    commanded, and ahead of the command: at the small openings of heave compensation
     (a few % of the spool) the chamber pressures relax with a time constant of ~0.2 s
     (V/β over the valve's flow-pressure slope), so at each reversal the oil compressed in one
     direction is released in the next and adds to the speed. With the compliance V/β a
@@ -369,3 +388,38 @@ def test_the_feed_forward_over_drives_by_the_chamber_compliance_it_cannot_see():
     # controller.ff_flow_scale at the measured gain calibrates the feed-forward back to one
     calibrated = _speeds({"controller.ff_flow_scale": [float(g) for g in gain]})
     np.testing.assert_allclose(_gain(calibrated["v"], calibrated["v_ref"]), 1.0, atol=0.02)
+    # ... but not its phase. The spool lags u by its second-order phase (ω_n = 2π × bandwidth,
+    # ζ the damping: arctan(2ζω/ω_n / (1 − (ω/ω_n)²)) / ω, 3.7-4.5 ms at 0.5 Hz), while the
+    # revolute joints' pistons run 8-12 ms ahead of their command: the compliance's phase
+    # advance, which a static gain cannot undo (with V/β a hundredth, under 3.5 ms). (The
+    # telescope's motion here is mostly the null-space drift, not the 0.5 Hz heave.)
+    valve, omega = CFG.hydraulics.valve, 2.0 * math.pi * 0.5
+    wn, zeta = 2.0 * math.pi * np.asarray(valve.bandwidth), np.asarray(valve.damping)
+    spool_lag = np.arctan2(2.0 * zeta * omega / wn, 1.0 - (omega / wn) ** 2) / omega
+    np.testing.assert_allclose(-_advance(nominal, "s", "u"), spool_lag, atol=1.0e-3)
+    for run in (nominal, calibrated):
+        lead = _advance(run, "v", "v_ref")[:2]
+        assert np.all(lead > 0.008) and np.all(lead < 0.012), lead
+    assert np.all(np.abs(_advance(stiff, "v", "v_ref")[:2]) < 0.0035)
+
+
+@pytest.mark.slow
+def test_the_calibrated_controller_needs_no_sensor_delay() -> None:
+    """On a 0.5 Hz, 50 mm heave (clean sensors), the default controller (feed-forward flow
+    calibrated, gains retuned) is at least as good without the motion reference unit's latency
+    as with it, and its lead on the base motion (τ of e_y ≈ τ ḣ,
+    :func:`heave_gym.metrics.heave_response`) is under a third of the uncalibrated
+    feed-forward's, whose loop (same gains) identifies an actuator gain above one."""
+    from heave_gym.evaluation import sinusoid_response
+
+    def response(overrides: dict) -> tuple[float, object]:
+        loop = {"controller.kp": CFG.controller.kp, "controller.feedback": True}
+        return sinusoid_response(heave_gym.load_config(overrides={**SINE, **loop, **overrides}))
+
+    calibrated = {"controller.ff_flow_scale": list(CFG.controller.ff_flow_scale)}
+    rms0, fit0 = response({**calibrated, "sensors.mru_latency": 0})
+    rms5, _ = response(calibrated)
+    _, nominal = response({"sensors.mru_latency": 0})
+    assert rms0 <= rms5
+    assert nominal.lead > 0.008 and nominal.gain > 1.02, nominal
+    assert abs(fit0.lead) < nominal.lead / 3, (fit0, nominal)

@@ -8,7 +8,13 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from heave_gym.metrics import compensation_ratio, error_metrics, joint_margin, mean_ci
+from heave_gym.metrics import (
+    compensation_ratio,
+    error_metrics,
+    heave_response,
+    joint_margin,
+    mean_ci,
+)
 
 
 def test_circle_has_constant_norm() -> None:
@@ -62,3 +68,32 @@ def test_ci_edge_cases() -> None:
 def test_joint_margin() -> None:
     q = np.array([[0.5, 0.5, 0.5], [0.0, 0.5, 0.5], [0.5, 1.2, 0.5]])
     np.testing.assert_allclose(joint_margin(q, [0, 0, 0], [1, 1, 1]), [0.5, 0.0, -0.2])
+
+
+@pytest.mark.parametrize("gain, delay, latency", [(1.0, 0.004, 0.0), (1.03, 0.0, 0.005),
+                                                  (0.95, 0.012, 0.01)])  # fmt: skip
+def test_heave_response_identifies_a_simulated_loop(
+    gain: float, delay: float, latency: float
+) -> None:
+    """The loop heave_response inverts, stepped in time (Euler, delay lines) from rest:
+    c' = g v(t − d), v = ĥ' + K_p (ĥ − c), ĥ(t) = h(t − L), e = c − h. The fit recovers g and
+    d once the start has died out, and a pure gain g with K_p = 0 shows as the in-phase part
+    (g − 1) A."""
+    amplitude, omega, phase, kp, dt = 0.05, 2.0 * np.pi * 0.5, 0.3, 3.0, 1.0e-4
+    t = np.arange(0.0, 30.0, dt)
+    h = amplitude * np.cos(omega * (t - latency) + phase)  # ĥ
+    hd = -amplitude * omega * np.sin(omega * (t - latency) + phase)
+    lag = round(delay / dt)
+    c, v = np.zeros_like(t), np.zeros_like(t)
+    for k in range(t.size - 1):
+        v[k] = hd[k] + kp * (h[k] - c[k])
+        c[k + 1] = c[k] + dt * gain * (v[k - lag] if k >= lag else 0.0)
+    keep = t > 10.0
+    e = c - amplitude * np.cos(omega * t + phase)
+    fit = heave_response(t[keep], e[keep], amplitude, omega, phase, kp, latency)
+    assert fit.gain == pytest.approx(gain, abs=2e-3)
+    assert fit.lag == pytest.approx(delay + dt / 2, abs=2e-4)  # Euler adds half a step
+    pure = heave_response(t, (gain - 1.0) * np.cos(omega * t + phase) * amplitude, amplitude,
+                          omega, phase, 0.0, 0.0)  # fmt: skip
+    assert pure.in_phase == pytest.approx(1e3 * (gain - 1.0) * amplitude, abs=1e-9)
+    assert pure.gain == pytest.approx(gain, abs=1e-9) and abs(pure.lag) < 1e-9

@@ -38,6 +38,7 @@ SMALL = {
     "heave-gym seastates": "--duration 10",
     "python scripts/record_episode.py": "--duration 1 --fps 5",
     "python scripts/tune_controller.py": "--seeds 1 --duration 6",
+    "python scripts/heave_response.py": "--latency 0",
     "python scripts/bench_plant.py": "--quick",
     "python scripts/bench_env.py": "--steps 40 --repeats 1",
 }
@@ -49,7 +50,7 @@ REGENERATE = {
     "heave-gym operability --out baselines/results/operability",
     "heave-gym seastates --out docs",
     "python scripts/record_episode.py --out docs",  # a 20 s episode, about 10 s
-    "python scripts/tune_controller.py --out baselines/results/tuning",  # about a minute
+    "python scripts/tune_controller.py --calibrate-ff --out baselines/results/tuning",  # ~2 min
     "heave-gym evaluate --model agents/models/sac_residual/best_model.zip --pure-model "
     "agents/models/sac_pure/best_model.zip --out agents/models/sac_residual/evaluation",
     "heave-gym evaluate --model agents/models/sac_residual/best_model.zip --randomize off "
