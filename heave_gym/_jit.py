@@ -11,19 +11,87 @@ reference-count operations per 20-tick agent step inlined, 560 called; the close
 faster). ``entry``: the compiled entry points called from Python. All cache to disk, so a
 fresh process compiles nothing twice; :func:`compile_notice` says so once when a process is
 about to compile them.
+
+numba keys a cached function on its own source file only, but inlining and calls compile
+the functions of other modules into it: edit ``hydraulics.py`` and ``core``'s cached loop would
+still run the old code. So the functions of this package are keyed on
+:func:`package_stamp`, a digest of every module of the package that defines compiled
+functions (and of this one): any edit to any of them recompiles all of them in the next
+process, and an edit to any other module recompiles nothing. The locators are numba's own
+(in-tree ``__pycache__``, ``NUMBA_CACHE_DIR``, the user-wide cache for a read-only install)
+with that stamp; they are put in front of numba's list for this package's files only.
 """
 
+import hashlib
+import re
 import sys
+from pathlib import Path
 from typing import Any
 
 from numba import njit
+from numba.core import caching
+
+PACKAGE = Path(__file__).resolve().parent
+#: a module defines compiled functions when a line starts with one of the decorators below
+_COMPILED = re.compile(rb"^@(kernel|tick|entry|entry_parallel)\b", re.M)
+
+
+def package_stamp(package: Path = PACKAGE) -> str:
+    """SHA-256 over the names and bytes of the modules of ``package`` that define compiled
+    functions, and of ``_jit.py``: what every cached kernel of the package depends on."""
+    digest = hashlib.sha256()
+    for path in sorted(package.glob("*.py")):
+        data = path.read_bytes()
+        if path.name == "_jit.py" or _COMPILED.search(data):
+            digest.update(path.name.encode() + b"\0" + data + b"\0")
+    return digest.hexdigest()
+
+
+class _PackageStamped:
+    """A numba cache locator for this package's files, stamped with :func:`package_stamp`
+    (computed once per process: the source the process compiled is the source it loaded)."""
+
+    _stamp: str | None = None
+
+    def get_source_stamp(self) -> str:
+        if _PackageStamped._stamp is None:
+            _PackageStamped._stamp = package_stamp()
+        return _PackageStamped._stamp
+
+    @classmethod
+    def from_function(cls, py_func: Any, py_file: str) -> Any:
+        if Path(py_file).resolve().parent != PACKAGE:
+            return None
+        return super().from_function(py_func, py_file)  # type: ignore[misc]
+
+
+def _numba_locator(name: str) -> type:
+    """numba's locator class ``name`` (public in recent numba, underscored in older ones)."""
+    return getattr(caching, name, None) or getattr(caching, "_" + name)
+
+
+class _InTree(_PackageStamped, _numba_locator("InTreeCacheLocator")):  # type: ignore[misc]
+    pass
+
+
+class _UserProvided(_PackageStamped, _numba_locator("UserProvidedCacheLocator")):  # type: ignore[misc]
+    pass
+
+
+class _UserWide(_PackageStamped, _numba_locator("UserWideCacheLocator")):  # type: ignore[misc]
+    pass
+
+
+_LOCATORS = (getattr(caching, "CacheImpl", None) or caching._CacheImpl)._locator_classes
+if not any(issubclass(c, _PackageStamped) for c in _LOCATORS):  # once, however often imported
+    _LOCATORS[:0] = [_UserProvided, _InTree, _UserWide]
 
 kernel = njit(cache=True, error_model="numpy", inline="always")
 tick = njit(cache=True, error_model="numpy")
 entry = njit(cache=True, error_model="numpy")
 entry_parallel = njit(cache=True, error_model="numpy", parallel=True)
 
-__all__ = ["compile_notice", "entry", "entry_parallel", "kernel", "tick"]
+__all__ = ["compile_notice", "entry", "entry_parallel", "kernel", "package_stamp", "tick"]
 
 #: measured (README, Performance) on a 2-core machine: the first closed-loop entry point a
 #: process compiles takes about 25 s (the per-tick stages it calls are compiled with it), the
