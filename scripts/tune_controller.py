@@ -161,7 +161,9 @@ def score(
         None,
         *(heave_gym.load_config(overrides=o) for o in perturbed_plants(config).values()),
     ]
-    with tqdm(total=len(plants) * len(episodes), unit="episode", leave=False) as bar:
+    fmt = "{l_bar}{bar}| {n:.0f}/{total_fmt} [{elapsed}<{remaining}, {rate_fmt}]"  # whole episodes
+    with tqdm(total=len(plants) * len(episodes), unit="episode", leave=False,
+              bar_format=fmt) as bar:  # fmt: skip
         tick = _ticker(bar, config, duration)
         per_plant = [
             rollout(config, episodes, duration=duration, plant=p, tick=tick) for p in plants
