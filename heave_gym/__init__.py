@@ -1,7 +1,7 @@
 """heave-gym: a heave-compensated redundant hydraulic manipulator on a wave-driven base.
 
 Implements "Tool-Point Control for a Redundant Heave Compensated Hydraulic Manipulator"
-(see ``shared/DESIGN.md`` of the project for the model and its corrections to the paper).
+(``docs/design.md`` in the repository: the model, its corrections to the paper, the layout).
 Importing the package registers the Gymnasium id ``HeaveComp-v0``.
 """
 

@@ -1,7 +1,7 @@
 """The paper's tool-point controller (section 2.3, Figs. 5-6), compiled, one tick per dt_ctrl.
 
 Per controller tick it reads only the sensor vector ``y`` (:mod:`heave_gym.sensors`) and writes
-the three valve commands. Symbols, once (DESIGN.md "The classical controller"):
+the three valve commands. Symbols, once (docs/design.md "The classical controller"):
 
 - Global fixation (29)-(33): the target X_T is fixed in {0}. With the MRU's h, ḣ, φ, φ̇ and
   x_A = [−e cos φ, h − e sin φ], x_PA = X_T − x_A, the reference in {b} is

@@ -14,9 +14,9 @@ payload        K + (L2 + q3) u  (the tool point)     (point mass)          0
 Cylinders are not separate bodies: their masses are lumped into the booms that carry them
 (parameter file). Base motion is ``base = (h, ḣ, ḧ, φ, φ̇, φ̈)`` (``BASE_*`` indices) with
 A's global position x_A = [-e cos φ, h - e sin φ] (32), its derivative
-ẋ_A = [e sin φ φ̇, ḣ - e cos φ φ̇] (DESIGN.md's correction of (33)) and A(φ) of (31).
+ẋ_A = [e sin φ φ̇, ḣ - e cos φ φ̇] (docs/design.md's correction of (33)) and A(φ) of (31).
 
-Equations of motion (DESIGN.md, "The plant"): M(q) q̈ + b(q, q̇, base) = τ with
+Equations of motion (docs/design.md, "The plant"): M(q) q̈ + b(q, q̇, base) = τ with
 M = Σ m_k J_kᵀ J_k + I_k a_k a_kᵀ and
 b = Σ m_k J_kᵀ (J̇_k q̇ + φ̈ S p_k + 2 φ̇ S J_k q̇ - φ̇² p_k + A(φ)(ẍ_A + g ŷ)) + I_k a_k φ̈.
 τ holds the applied joint torques (joint 3: a force). The kernels evaluate this sum in
@@ -26,7 +26,7 @@ w_K = -L1 Ω₁² e_K + L1 φ̈ n_K + A(φ)(ẍ_A + g ŷ), Ω₁ = φ̇ + q̇1 a
 absolute angular speeds, and its Jacobian columns are (L1 n_K + r n, -r n, κ u). The sums
 over the outer-boom bodies then only need Σm, Σ m r, Σ m r², Σ κ m and Σ κ m r.
 
-Cylinders (DESIGN.md "Actuators", (17)-(18)): l_i(q_i) is the pin-to-pin length and
+Cylinders (docs/design.md "The plant", (17)-(18)): l_i(q_i) is the pin-to-pin length and
 C(q) = diag(∂l_i/∂q_i) the paper's diag(R1 cos γ1, R2 cos γ2, 1).
 
 - Cylinder 1 runs from a base lug P1 (fixed in {b}) to a lug on the inner boom at R1 from
@@ -212,7 +212,7 @@ def mass_bias_kernel(
 ) -> None:
     """M(q) into mm (3, 3) and b(q, q̇, base) into b (3,); q, qd: (3,), base: (BASE_SIZE,).
 
-    DESIGN.md's M q̈ + b = τ with the base terms of (31)-(33); closed form in the module
+    docs/design.md's M q̈ + b = τ with the base terms of (31)-(33); closed form in the module
     docstring.
     """
     c1, s1, c12, s12, _, _ = _angles(q)

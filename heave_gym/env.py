@@ -1,4 +1,4 @@
-"""``HeaveComp-v0``: the Gymnasium environment (DESIGN.md "The environment")."""
+"""``HeaveComp-v0``: the Gymnasium environment (docs/design.md "The environment")."""
 
 from __future__ import annotations
 

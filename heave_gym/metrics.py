@@ -1,4 +1,4 @@
-"""Evaluation metrics of the tool-point compensation error (DESIGN.md "Evaluation protocol").
+"""Evaluation metrics of the tool-point compensation error (docs/design.md "Evaluation protocol").
 
 One implementation for the benchmark (baselines/), the agents (agents/) and the tests. The
 error e(t) is the true global tool-point error X_T − X(t) (the paper's laser tracker), taken

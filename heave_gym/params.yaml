@@ -7,13 +7,13 @@
 sim:
   dt_phys: {value: 3.3333333333333335e-4, unit: s, source: "assumed: fixed RK4 step, 3 per controller tick: |lambda| dt_phys < 1.5 for the fastest hydraulic mode (1.44, hydraulics.eigenvalue_bounds), error vs Radau 1e-4 mm (tests/test_accuracy.py)", min: 1.0e-6, max: 0.01}  # smallest step: 1000 RK4 steps per 1 ms tick
   dt_ctrl: {value: 1.0e-3, unit: s, source: "assumed: 1 kHz controller, as usual for servo-hydraulic motion control", gt: 0.0, max: 0.1}
-  dt_agent: {value: 0.02, unit: s, source: "assumed: 50 Hz agent period (DESIGN.md)", gt: 0.0, max: 1.0}
+  dt_agent: {value: 0.02, unit: s, source: "assumed: 50 Hz agent period (docs/design.md)", gt: 0.0, max: 1.0}
   episode_duration: {value: 60.0, unit: s, source: "assumed: long enough for many wave periods at lab scale", gt: 0.0, max: 3600.0}  # longest: 1 h (its 1 kHz error record: 29 MB per environment)
   start_pose: {value: [1.9, 1.59, 0.1], unit: "rad, rad, m", source: "assumed: the centres a_i (16) of the paper's joint limits, where the null-space cost (15) is 0; the base at rest"}
 
 # --- base motion: waves and the platform envelope (issue 2; owner: waves.py) ---
 waves:
-  kind: {value: mpm, unit: "-", source: "paper, section 3.1 (Modified Pierson-Moskowitz sea); jonswap, sinusoid and csv per DESIGN.md", choices: [mpm, jonswap, sinusoid, csv]}
+  kind: {value: mpm, unit: "-", source: "paper, section 3.1 (Modified Pierson-Moskowitz sea); jonswap, sinusoid and csv per docs/design.md", choices: [mpm, jonswap, sinusoid, csv]}
   preset: {value: moderate, unit: "-", source: "assumed: the default sea state for mpm/jonswap", choices: [calm, moderate, rough]}
   # Full-scale sea states, Froude-scaled 1:scale to the lab (lengths / λ, times / √λ).
   # Lab scale at λ = 25 (waves.seastate_summary; MPM, 99 % band, pitch_scale 0.5):
@@ -159,7 +159,7 @@ controller:
 
 # --- the Gymnasium environment: action, observation, reward, randomisation (issue 5) ---
 env:
-  residual_mode: {value: valve, unit: "-", source: "assumed: where the agent's action enters (DESIGN.md): valve commands, joint-velocity reference or task-space velocity command", choices: [valve, joint_velocity, task_velocity]}
+  residual_mode: {value: valve, unit: "-", source: "assumed: where the agent's action enters (docs/design.md): valve commands, joint-velocity reference or task-space velocity command", choices: [valve, joint_velocity, task_velocity]}
   classical: {value: true, unit: "1", source: "assumed: true adds the action to the classical controller (residual); false makes it the whole signal at that level (pure RL)"}
   residual_scale:
     valve: {value: 0.2, unit: "1", source: "assumed: residual valve opening at |a| = 1, a fifth of the stroke: room to correct, too little to wreck the classical loop", gt: 0.0}

@@ -1,4 +1,4 @@
-"""The benchmark's figures (DESIGN.md "Evaluation protocol"), like the paper's Figs. 7, 9-11.
+"""The benchmark's figures (docs/design.md "Evaluation protocol"), like the paper's Figs. 7, 9-11.
 
 Time-series figures take agent-rate traces, float arrays (n_steps, len(TRACE_NAMES)) in SI
 units with the columns of :data:`heave_gym.evaluation.TRACE_NAMES`; the summary figures take

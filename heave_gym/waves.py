@@ -2,7 +2,7 @@
 
 Every source gives ``base = (h, ḣ, ḧ, φ, φ̇, φ̈)`` (heave in m, pitch in rad, and their first
 and second time derivatives) at any time ``t`` as an array of shape ``t.shape + (6,)``, in the
-order of DESIGN.md's ``base`` tuple, and ``table(t0, dt, n)``: the (n+1, 6) rows at t0 + k dt.
+order of docs/design.md's ``base`` tuple, and ``table(t0, dt, n)``: the (n+1, 6) rows at t0 + k dt.
 Sources:
 
 - :func:`sea_motion`: a random sea from the Modified Pierson-Moskowitz spectrum (24)-(26) or

@@ -1,5 +1,5 @@
-"""The compiled fixed-step integrator against a tight-tolerance stiff reference (DESIGN.md
-"Integrator"): scipy's Radau on the same right-hand side :func:`heave_gym.core.rhs`, with the
+"""The compiled fixed-step integrator against a tight-tolerance stiff reference (docs/design.md,
+"The plant"): scipy's Radau on the same right-hand side :func:`heave_gym.core.rhs`, with the
 base motion evaluated exactly from the motion object at every t and restarted at every valve
 command switch, against :meth:`Plant.advance`, which runs classical RK4 at ``sim.dt_phys`` on
 tick tables with quintic Hermite interpolation inside each tick."""

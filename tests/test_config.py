@@ -26,7 +26,8 @@ def test_every_default_leaf_has_unit_and_source():
     for path, leaf in leaves:
         assert str(leaf.get("unit", "")).strip(), path
         source = str(leaf.get("source", "")).strip()
-        assert source.startswith(("paper", "assumed", "derived", "tuned")), (path, source)
+        kinds = ("paper", "assumed", "derived", "tuned", "calibrated")
+        assert source.startswith(kinds), (path, source)
 
 
 def test_default_loads_and_access_paths_agree():

@@ -2,7 +2,7 @@
 cylinder move at least 1.5 times as fast, both ways, as ideal compensation of the moderate sea
 demands, against the load along that motion.
 
-The demand is the paper's global fixation (29)-(33) with DESIGN.md's corrections ("Frames and
+The demand is the paper's global fixation (29)-(33) with docs/design.md's corrections ("Frames and
 base motion"), resolved by the weighted pseudo-inverse (11)-(12) alone: the motion of a perfect
 controller. (That the joint limits lie inside the strokes is
 tests/test_dynamics.py::test_joint_limits_fall_just_inside_the_strokes.)

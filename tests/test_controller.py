@@ -1,4 +1,4 @@
-"""The classical tool-point controller (paper section 2.3; DESIGN.md "The classical controller").
+"""The classical tool-point controller (paper section 2.3; docs/design.md, the controller).
 
 Identities of the pseudo-inverse and the null space, the global-fixation reference against
 finite differences, the feed-forward against the plant's steady speed, and closed-loop

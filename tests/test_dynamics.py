@@ -3,7 +3,7 @@
 The reference below writes each body's global position and absolute angle directly in {0}
 (x_A of (32) plus absolute-angle unit vectors: no A(φ), no base-frame acceleration formula),
 forms L = T - V numerically (complex-step velocities) and evaluates the Euler-Lagrange
-expression by finite differences along a trajectory. It checks DESIGN.md's base-motion terms,
+expression by finite differences along a trajectory. It checks docs/design.md's base-motion terms,
 including the corrected ẋ_A of (33), which the reference never writes down.
 """
 

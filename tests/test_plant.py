@@ -169,7 +169,7 @@ def test_holding_pressures_balance_the_load():
 
 
 def test_default_holding_pressures_are_mid_range():
-    """DESIGN "Default parameters physically consistent": at the mid pose the piston-side
+    """The default parameters are physically consistent: at the mid pose the piston-side
     holding pressure of every cylinder lies between 20 % and 70 % of supply."""
     cfg = load_config()
     plant = Plant(cfg)

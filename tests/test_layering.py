@@ -1,0 +1,67 @@
+"""What may import what (docs/design.md, "Architecture"), read from the modules' own imports."""
+
+from __future__ import annotations
+
+import ast
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import heave_gym
+
+PACKAGE = Path(heave_gym.__file__).resolve().parent
+#: compiled code and what it may lean on: itself, the parameter file and the base-motion tables
+COMPILED_MAY_IMPORT = {"_jit", "kinematics", "dynamics", "hydraulics", "sensors", "controller",
+                       "core", "task", "config", "waves"}  # fmt: skip
+TOOLS = {"metrics", "evaluation", "benchmark", "agents", "plots", "io", "cli"}
+BELOW_TOOLS = {"env", "vector", "sb3", "render", "plant", "simulation", "batch", "randomize"}
+
+
+def _imports(module: str) -> set[str]:
+    """The heave_gym modules that ``module`` imports, at any depth of its code."""
+    tree = ast.parse((PACKAGE / f"{module}.py").read_text(encoding="utf-8"))
+    found: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            parts = node.module.split(".")
+            if parts[0] == "heave_gym":
+                if len(parts) > 1:
+                    found.add(parts[1])
+                else:  # from heave_gym import core, controller as ctl
+                    found |= {a.name for a in node.names if (PACKAGE / f"{a.name}.py").exists()}
+        elif isinstance(node, ast.Import):
+            found |= {a.name.split(".")[1] for a in node.names
+                      if a.name.startswith("heave_gym.")}  # fmt: skip
+    return found - {module}
+
+
+def _compiled() -> set[str]:
+    marker = re.compile(r"^@(kernel|tick|entry|entry_parallel)\b", re.M)
+    return {p.stem for p in PACKAGE.glob("*.py") if marker.search(p.read_text(encoding="utf-8"))}
+
+
+def test_the_compiled_modules_are_the_ones_named() -> None:
+    compiled = _compiled()
+    assert compiled <= COMPILED_MAY_IMPORT and {"core", "controller", "hydraulics"} <= compiled
+
+
+def test_compiled_code_imports_no_env_cli_or_rl_module() -> None:
+    for module in sorted(_compiled() | {"_jit"}):
+        extra = _imports(module) - COMPILED_MAY_IMPORT
+        assert not extra, f"{module}.py imports {sorted(extra)}"
+
+
+def test_nothing_below_the_tools_imports_a_tool() -> None:
+    for module in sorted(BELOW_TOOLS | _compiled() | {"config", "waves"}):
+        tools = _imports(module) & TOOLS
+        assert not tools, f"{module}.py imports the tools {sorted(tools)}"
+
+
+def test_importing_the_package_and_its_envs_loads_no_rl_framework() -> None:
+    code = ("import sys, gymnasium as gym, heave_gym, heave_gym.env, heave_gym.vector; "
+            "gym.make('HeaveComp-v0'); rl = ('torch', 'stable_baselines3'); "
+            "print(sorted(m for m in rl if m in sys.modules))")  # fmt: skip
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300, check=True)  # fmt: skip
+    assert done.stdout.strip() == "[]"
