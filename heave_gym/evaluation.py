@@ -20,8 +20,7 @@ from heave_gym.batch import EnvBatch
 from heave_gym.config import Config
 from heave_gym.metrics import HeaveResponse, error_metrics, heave_response, joint_margin
 from heave_gym.plant import Plant
-from heave_gym.simulation import Simulation, episode_rngs, start_episode
-from heave_gym.waves import make_base_motion
+from heave_gym.simulation import Simulation, start_episode
 
 __all__ = [
     "SPLITS",
@@ -227,8 +226,7 @@ def sinusoid_response(config: Config) -> tuple[float, HeaveResponse]:
     if config.waves.kind != "sinusoid":
         raise ValueError(f"waves.kind: sinusoid_response needs sinusoid, not {config.waves.kind}")
     sim = Simulation(config, 1)
-    waves, sensors, _ = episode_rngs(0)
-    sim.reset(0, make_base_motion(config, waves), sensors)
+    start_episode(sim, 0, 0)
     n = round(SINUSOID_FIT[1] / config.sim.dt_agent)
     log = np.concatenate([sim.run() for _ in range(n)], axis=1)[0]
     t = config.sim.dt_ctrl * np.arange(1, log.shape[0] + 1)  # row k: the error at t_{k+1}

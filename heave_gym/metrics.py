@@ -98,23 +98,24 @@ class HeaveResponse(NamedTuple):
     """The vertical error's response to a sinusoidal heave h = A cos(ωt + φ), and the actuator
     chain it implies.
 
-    ``in_phase`` and ``quadrature`` (mm) are a and b of the fit e_y ≈ c + a cos(ωt + φ)
+    ``in_phase`` and ``quadrature`` (mm) are a and b of the least-squares fit
+    e_y ≈ c + a cos(ωt + φ)
     + b sin(ωt + φ); ``lead`` (s) is −b / (Aω), the τ of e_y ≈ τ ḣ (positive: the tool runs
     ahead of the base motion); ``residual`` (mm) the RMS of what the fit leaves. ``gain`` and
-    ``lag`` (s) identify the loop of the task-space controller on one axis: the arm's
+    ``delay`` (s) identify the loop of the task-space controller on one axis: the arm's
     compensation c follows the command v = dĥ/dt + K_p (ĥ − c) on the base heave ĥ(t) = h(t − L)
     that the motion reference unit reports L late, through an actuator of gain g and delay d,
     ċ(t) = g v(t − d). Then e_y = c − h and, with z = g e^{−jωd} and R = 1 + E/H,
     R (jω + K_p z) = z e^{−jωL} (jω + K_p), which gives z, g = |z| and d = −arg(z) / ω from
     the fitted ratio E/H = (a − jb) / A. g > 1 is an over-driving actuator (the source of a
-    lead); d is its lag, to compare with the spool's and the controller tick's."""
+    lead); d is its delay (negative: the actuator runs ahead of its command)."""
 
     in_phase: float
     quadrature: float
     lead: float
     residual: float
     gain: float
-    lag: float
+    delay: float
 
 
 def heave_response(
@@ -126,7 +127,7 @@ def heave_response(
     kp: float,
     latency: float,
 ) -> HeaveResponse:
-    """:class:`HeaveResponse` of the error e_y (m) at times t (s), over whole periods of the
+    """:class:`HeaveResponse` of the error e_y (m) at times t (s), best over whole periods of the
     heave of ``amplitude`` (m), ``omega`` (rad/s) and ``phase`` (rad), for the task-space gain
     ``kp`` (1/s) and the motion reference unit's ``latency`` (s)."""
     t, e_y = np.asarray(t, dtype=np.float64), np.asarray(e_y, dtype=np.float64)
@@ -140,9 +141,8 @@ def heave_response(
     s = 1j * omega
     ratio = 1.0 + (a - 1j * b) / amplitude  # R = C / H
     z = ratio * s / (np.exp(-s * latency) * (s + kp) - ratio * kp)
-    lag = -float(np.angle(z)) / omega
     return HeaveResponse(
         in_phase=1e3 * a, quadrature=1e3 * b, lead=-b / (amplitude * omega),
         residual=1e3 * float(np.sqrt(np.mean((e_y - basis @ coef) ** 2))),
-        gain=float(abs(z)), lag=lag,
+        gain=float(abs(z)), delay=-float(np.angle(z)) / omega,
     )  # fmt: skip

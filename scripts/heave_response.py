@@ -39,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
         rms, r = sinusoid_response(config)
         print(f"| {latency * config.sim.dt_ctrl * 1e3:g} | {rms:.3f} | {r.in_phase:+.3f} | "
               f"{r.quadrature:+.3f} | {r.lead * 1e3:+.2f} | {r.residual:.3f} | {r.gain:.4f} | "
-              f"{r.lag * 1e3:.2f} |")  # fmt: skip
+              f"{r.delay * 1e3:.2f} |")  # fmt: skip
     return 0
 
 

@@ -92,8 +92,8 @@ def test_heave_response_identifies_a_simulated_loop(
     e = c - amplitude * np.cos(omega * t + phase)
     fit = heave_response(t[keep], e[keep], amplitude, omega, phase, kp, latency)
     assert fit.gain == pytest.approx(gain, abs=2e-3)
-    assert fit.lag == pytest.approx(delay + dt / 2, abs=2e-4)  # Euler adds half a step
+    assert fit.delay == pytest.approx(delay + dt / 2, abs=2e-4)  # Euler adds half a step
     pure = heave_response(t, (gain - 1.0) * np.cos(omega * t + phase) * amplitude, amplitude,
                           omega, phase, 0.0, 0.0)  # fmt: skip
     assert pure.in_phase == pytest.approx(1e3 * (gain - 1.0) * amplitude, abs=1e-9)
-    assert pure.gain == pytest.approx(gain, abs=1e-9) and abs(pure.lag) < 1e-9
+    assert pure.gain == pytest.approx(gain, abs=1e-9) and abs(pure.delay) < 1e-9
