@@ -16,8 +16,9 @@ numba keys a cached function on its own source file only, but inlining and calls
 the functions of other modules into it: edit ``hydraulics.py`` and ``core``'s cached loop would
 still run the old code. So the functions of this package are keyed on
 :func:`package_stamp`, a digest of every module of the package that defines compiled
-functions (and of this one): any edit to any of them recompiles all of them in the next
-process, and an edit to any other module recompiles nothing. The locators are numba's own
+functions, of this one and of :mod:`heave_gym.layout` (the packed rows' index constants): any
+edit to any of them recompiles all of them in the next process, and an edit to any other
+module recompiles nothing. The locators are numba's own
 (in-tree ``__pycache__``, ``NUMBA_CACHE_DIR``, the user-wide cache for a read-only install)
 with that stamp; they are put in front of numba's list for this package's files only.
 """
@@ -34,15 +35,18 @@ from numba.core import caching
 PACKAGE = Path(__file__).resolve().parent
 #: a module defines compiled functions when a line starts with one of the decorators below
 _COMPILED = re.compile(rb"^@(kernel|tick|entry|entry_parallel)\b", re.M)
+#: modules compiled code depends on without defining any: these decorators, the row layouts
+_ALWAYS = ("_jit.py", "layout.py")
 
 
 def package_stamp(package: Path = PACKAGE) -> str:
     """SHA-256 over the names and bytes of the modules of ``package`` that define compiled
-    functions, and of ``_jit.py``: what every cached kernel of the package depends on."""
+    functions, and of ``_jit.py`` and ``layout.py`` (the index constants of the packed rows):
+    what every cached kernel of the package depends on."""
     digest = hashlib.sha256()
     for path in sorted(package.glob("*.py")):
         data = path.read_bytes()
-        if path.name == "_jit.py" or _COMPILED.search(data):
+        if path.name in _ALWAYS or _COMPILED.search(data):
             digest.update(path.name.encode() + b"\0" + data + b"\0")
     return digest.hexdigest()
 

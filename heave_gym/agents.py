@@ -39,6 +39,7 @@ from heave_gym import __version__
 from heave_gym.config import Config, parse_yaml, read_text
 from heave_gym.evaluation import episode_steps, evaluate_policy, split_seeds
 from heave_gym.io import write_atomic, write_json, write_text
+from heave_gym.task import N_OBS
 
 __all__ = ["ALGOS", "ModelError", "load_hyperparams", "load_model", "train"]
 
@@ -544,8 +545,8 @@ def _trained_env_kwargs(path: Path, overrides: dict[str, Any] | None) -> dict[st
 
 
 def _zeros(obs: np.ndarray) -> np.ndarray:
-    """Zero actions for a batch of observations (26 entries + the previous action)."""
-    return np.zeros((obs.shape[0], obs.shape[1] - 26))
+    """Zero actions for a batch of observations (N_OBS entries + the previous action)."""
+    return np.zeros((obs.shape[0], obs.shape[1] - N_OBS))
 
 
 def plot_learning_curve(curve: Path, path: Path) -> Path:

@@ -18,7 +18,7 @@ import numpy as np
 from heave_gym import core
 from heave_gym.config import Config
 from heave_gym.randomize import check_ranges
-from heave_gym.sensors import Y_PA, Y_PB, Y_Q
+from heave_gym.sensors import Y
 from heave_gym.simulation import Simulation, start_episode
 from heave_gym.task import StepOutput, Task
 
@@ -142,9 +142,9 @@ class EnvBatch:
         """The sensor vector before the first tick: the exact rest state on a level base."""
         x = self.sim.plant.state[i]
         y = np.zeros(self.sim.y.shape[1])
-        y[Y_Q : Y_Q + 3] = x[core.IQ : core.IQ + 3]
-        y[Y_PA : Y_PA + 3] = x[core.IPA : core.IPA + 3]
-        y[Y_PB : Y_PB + 3] = x[core.IPB : core.IPB + 3]
+        y[Y.Q : Y.Q + 3] = x[core.X.Q : core.X.Q + 3]
+        y[Y.PA : Y.PA + 3] = x[core.X.PA : core.X.PA + 3]
+        y[Y.PB : Y.PB + 3] = x[core.X.PB : core.X.PB + 3]
         return y
 
     def advance(self, actions: np.ndarray) -> bool:

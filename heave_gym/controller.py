@@ -29,44 +29,20 @@ the three valve commands. Symbols, once (docs/design.md "The classical controlle
 
 The controller uses its own nominal model (``mech``, ``hyd`` rows of the default parameters),
 which may differ from the plant's. A residual ``res`` (N_RES) enters at three levels:
-RES_TASK + 0, 1 adds to ẋ_cmd (m/s), RES_JOINT + 0..2 to q̇_ref, RES_VALVE + 0..2 to u before
-the clip. The flags CP_TASK_ON, CP_JOINT_ON, CP_VALVE_ON drop the classical part of a level
+RES.TASK + 0, 1 adds to ẋ_cmd (m/s), RES.JOINT + 0..2 to q̇_ref, RES.VALVE + 0..2 to u before
+the clip. The flags CP.TASK_ON, CP.JOINT_ON, CP.VALVE_ON drop the classical part of a level
 (pure RL: the residual is then the whole signal there).
 
-Packed parameters ``cp`` (N_CP, :func:`pack_controller`):
-
-============  ====  ==========================================================  ========
-index         size  meaning                                                     unit
-============  ====  ==========================================================  ========
-CP_KP         1     task-space position gain K_p                                1/s
-CP_KD         1     task-space velocity gain K_d                                1
-CP_K0         1     null-space gain k_0 (0 in the no-null-space ablation)       1/s
-CP_KPV        3     valve PI proportional gains                                 s/m
-CP_KIV        3     valve PI integral gains                                     1/m
-CP_WINV       3     W⁻¹ diagonal: (v^U − v^L)², or 1 when unweighted            (rad/s)²
-CP_A          3     joint range centres a_i (16)                                rad, m
-CP_HSCALE     3     (2/3)/(a_i − y_i^U)², so ∂h/∂q_i = CP_HSCALE_i (q_i − a_i)  1/rad²
-CP_FF         1     1: feed-forward on, 0: off (PI only)                        1
-CP_FB         1     1: PI feedback on, 0: off (feed-forward only)               1
-CP_PASSIVE    1     1: valves held closed (u = 0)                               1
-CP_TASK_ON    1     1: classical ẋ_cmd, 0: ẋ_cmd = residual only                1
-CP_JOINT_ON   1     1: classical q̇_ref, 0: q̇_ref = residual only                1
-CP_VALVE_ON   1     1: classical u, 0: u = residual only                        1
-CP_E          1     base point A to pitch centre e (32)                         m
-CP_PALPHA     1     pole exp(−2π f_c dt_ctrl) of the feed-forward's p_A filter  1
-CP_FFSCALE    3     effective valve flow the feed-forward inverts, ÷ nominal    1
-============  ====  ==========================================================  ========
-
-Controller state ``cs`` (N_CS), updated in place each tick: CS_INT + 0..2 PI integrators (in
-units of u), CS_TARGET + 0, 1 the global target X_T (m); outputs of the last tick for the
-observation: CS_XREF + 0, 1 (x_ref, m), CS_XERR + 0, 1 (x_ref − x̂, m), CS_XDREF + 0, 1 (ẋ_ref,
-m/s), CS_QDREF + 0..2 (q̇_ref), CS_VREF + 0..2 (v_ref, m/s), CS_UFF + 0..2 (u_ff),
-CS_U + 0..2 (u before the clip); CS_PF + 0..2 the filtered p̄_A (Pa).
+Packed rows (tables in docs/design.md, "Packed rows"): the parameters ``cp``
+(:data:`CONTROLLER`, from :func:`pack_controller`), the state ``cs`` (:data:`CONTROLLER_STATE`,
+updated in place each tick: the PI integrators, the global target X_T, the last tick's outputs
+for the observation and the filtered p̄_A) and the residual ``res`` (:data:`RESIDUAL`).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -76,16 +52,20 @@ from heave_gym.config import Config
 from heave_gym.dynamics import cylinder_kernel
 from heave_gym.hydraulics import valve_opening_for_speed
 from heave_gym.kinematics import jacobian_kernel, tool_position_kernel, tool_velocity_kernel
-from heave_gym.sensors import Y_H, Y_HD, Y_PA, Y_PHI, Y_PHID, Y_Q, Y_QD
+from heave_gym.layout import Layout, field, lookup
+from heave_gym.sensors import Y
 
 __all__ = [
     "ABLATIONS",
+    "CONTROLLER",
+    "CONTROLLER_STATE",
+    "CP",
+    "CS",
     "N_CP",
     "N_CS",
     "N_RES",
-    "RES_JOINT",
-    "RES_TASK",
-    "RES_VALVE",
+    "RES",
+    "RESIDUAL",
     "Scratch",
     "controller_tick",
     "global_reference",
@@ -96,19 +76,86 @@ __all__ = [
     "weighted_pinv",
 ]
 
-CP_KP, CP_KD, CP_K0, CP_KPV, CP_KIV, CP_WINV, CP_A, CP_HSCALE = 0, 1, 2, 3, 6, 9, 12, 15
-CP_FF, CP_FB, CP_PASSIVE, CP_TASK_ON, CP_JOINT_ON, CP_VALVE_ON, CP_E = 18, 19, 20, 21, 22, 23, 24
-CP_PALPHA = 25
-CP_FFSCALE = 26
-N_CP = 29
+_C, _M = "controller.", "manipulator."
 
-CS_INT, CS_TARGET, CS_XREF, CS_XERR, CS_XDREF, CS_QDREF, CS_VREF, CS_UFF, CS_U, CS_PF = (
-    0, 3, 5, 7, 9, 11, 14, 17, 20, 23,
-)  # fmt: skip
-N_CS = 26
 
-RES_TASK, RES_JOINT, RES_VALVE = 0, 2, 5
-N_RES = 8
+def _limits(c: Config) -> tuple[np.ndarray, np.ndarray]:
+    return np.asarray(c.manipulator.q_min), np.asarray(c.manipulator.q_max)
+
+
+def _centre(c: Config) -> np.ndarray:
+    q_min, q_max = _limits(c)
+    return 0.5 * (q_min + q_max)
+
+
+def _winv(c: Config) -> np.ndarray | float:
+    qd_range = np.asarray(c.manipulator.qd_max) - np.asarray(c.manipulator.qd_min)
+    return qd_range**2 if c.controller.weighted else 1.0
+
+
+def _on() -> Callable[[Config], float]:
+    return lambda c: 1.0
+
+
+def _flag(key: str) -> Callable[[Config], float]:
+    return lambda c: float(lookup(c, key))
+
+
+CONTROLLER = Layout("cp", "CP", "Controller parameters", [
+    field("KP", "1/s", "task-space position gain K_p", _C + "kp"),
+    field("KD", "1", "task-space velocity gain K_d", _C + "kd"),
+    field("K0", "1/s", "null-space gain k_0 (0 in the no-null-space ablation)", _C + "k0",
+          _C + "nullspace", value=lambda c: c.controller.k0 if c.controller.nullspace else 0.0),
+    field("KPV", "s/m", "valve PI proportional gains", _C + "valve_kp", size=3),
+    field("KIV", "1/m", "valve PI integral gains", _C + "valve_ki", size=3),
+    field("WINV", "(rad/s)², (m/s)²", "W⁻¹ diagonal of (11): (v^U − v^L)², or 1 when unweighted",
+          _M + "qd_min", _M + "qd_max", _C + "weighted", size=3, value=_winv),
+    field("A", "rad, rad, m", "joint range centres a_i (16)", _M + "q_min", _M + "q_max", size=3,
+          value=_centre),
+    field("HSCALE", "1/rad², 1/m²", "(2/3)/(a_i − y_i^U)², so ∂h/∂q_i = HSCALE_i (q_i − a_i) (15)",
+          _M + "q_min", _M + "q_max", size=3,
+          value=lambda c: (2.0 / 3.0) / (_centre(c) - _limits(c)[1]) ** 2),
+    field("FF", "1", "1: feed-forward on, 0: off (PI only)", _C + "feedforward",
+          value=_flag(_C + "feedforward")),
+    field("FB", "1", "1: PI feedback on, 0: off (feed-forward only)", _C + "feedback",
+          value=_flag(_C + "feedback")),
+    field("PASSIVE", "1", "1: valves held closed (u = 0)", _C + "passive",
+          value=_flag(_C + "passive")),
+    field("TASK_ON", "1", "1: classical ẋ_cmd, 0: ẋ_cmd = residual only (pure RL)", value=_on()),
+    field("JOINT_ON", "1", "1: classical q̇_ref, 0: q̇_ref = residual only (pure RL)", value=_on()),
+    field("VALVE_ON", "1", "1: classical u, 0: u = residual only (pure RL)", value=_on()),
+    field("E", "m", "base point A to pitch centre e (32)", _M + "e"),
+    field("PALPHA", "1", "pole exp(−2π f_c dt_ctrl) of the feed-forward's p_A filter",
+          _C + "pressure_cutoff", "sim.dt_ctrl",
+          value=lambda c: math.exp(-2.0 * math.pi * c.controller.pressure_cutoff * c.sim.dt_ctrl)),
+    field("FFSCALE", "1", "effective valve flow the feed-forward inverts, ÷ nominal",
+          _C + "ff_flow_scale", size=3),
+])  # fmt: skip
+CP = CONTROLLER.index
+N_CP = CONTROLLER.size
+
+CONTROLLER_STATE = Layout("cs", "CS", "Controller state", [
+    field("INT", "1", "PI integrators (in units of u)", size=3),
+    field("TARGET", "m", "the global target X_T", size=2),
+    field("XREF", "m", "x_ref (29), last tick", size=2),
+    field("XERR", "m", "x_ref − x̂, last tick", size=2),
+    field("XDREF", "m/s", "ẋ_ref (30), last tick", size=2),
+    field("QDREF", "rad/s, rad/s, m/s", "q̇_ref (13), last tick", size=3),
+    field("VREF", "m/s", "v_ref (17), last tick", size=3),
+    field("UFF", "1", "u_ff (22), last tick", size=3),
+    field("U", "1", "u before the clip, last tick", size=3),
+    field("PF", "Pa", "the filtered p̄_A of the feed-forward", size=3),
+])  # fmt: skip
+CS = CONTROLLER_STATE.index
+N_CS = CONTROLLER_STATE.size
+
+RESIDUAL = Layout("res", "RES", "Residual (the agent's action, scaled)", [
+    field("TASK", "m/s", "added to ẋ_cmd", size=2),
+    field("JOINT", "rad/s, rad/s, m/s", "added to q̇_ref", size=3),
+    field("VALVE", "1", "added to u before the clip", size=3),
+])  # fmt: skip
+RES = RESIDUAL.index
+N_RES = RESIDUAL.size
 
 #: Named ablations, as overrides of the ``controller`` section (``nominal_ff``: the feed-forward
 #: (22) on the catalogue valve flow, without the calibration ``controller.ff_flow_scale``).
@@ -124,35 +171,16 @@ ABLATIONS: dict[str, dict[str, object]] = {
 
 
 def pack_controller(config: Config) -> np.ndarray:
-    """Packed controller parameters (N_CP,) from ``config.controller`` and the joint limits."""
-    c, man = config.controller, config.manipulator
-    q_min, q_max = np.asarray(man.q_min), np.asarray(man.q_max)
-    qd_range = np.asarray(man.qd_max) - np.asarray(man.qd_min)
-    centre = 0.5 * (q_min + q_max)
-    cp = np.zeros(N_CP)
-    cp[CP_KP], cp[CP_KD] = c.kp, c.kd
-    cp[CP_K0] = c.k0 if c.nullspace else 0.0
-    cp[CP_KPV : CP_KPV + 3] = c.valve_kp
-    cp[CP_KIV : CP_KIV + 3] = c.valve_ki
-    cp[CP_WINV : CP_WINV + 3] = qd_range**2 if c.weighted else 1.0
-    cp[CP_A : CP_A + 3] = centre
-    cp[CP_HSCALE : CP_HSCALE + 3] = (2.0 / 3.0) / (centre - q_max) ** 2
-    cp[CP_FF] = float(c.feedforward)
-    cp[CP_FB] = float(c.feedback)
-    cp[CP_PASSIVE] = float(c.passive)
-    cp[CP_TASK_ON] = cp[CP_JOINT_ON] = cp[CP_VALVE_ON] = 1.0
-    cp[CP_E] = man.e
-    cp[CP_FFSCALE : CP_FFSCALE + 3] = c.ff_flow_scale
-    cp[CP_PALPHA] = math.exp(-2.0 * math.pi * c.pressure_cutoff * config.sim.dt_ctrl)
-    return cp
+    """Packed controller parameters (N_CP,), :data:`CONTROLLER`, from a root Config."""
+    return CONTROLLER.pack(config)
 
 
 def init_controller_state(target: np.ndarray, p_a: np.ndarray) -> np.ndarray:
     """Controller state (N_CS,): zero integrators, the global target X_T (2,), and the
     feed-forward's pressure filter at the piston-side pressures ``p_a`` (3,)."""
     cs = np.zeros(N_CS)
-    cs[CS_TARGET : CS_TARGET + 2] = target
-    cs[CS_PF : CS_PF + 3] = p_a
+    cs[CS.TARGET : CS.TARGET + 2] = target
+    cs[CS.PF : CS.PF + 3] = p_a
     return cs
 
 
@@ -204,17 +232,17 @@ def _task_command(
 ) -> tuple[float, float]:
     """ẋ_cmd in {b} (task level), writing x_ref, x_ref − x̂ and ẋ_ref into ``cs``."""
     x_ref, y_ref, xd_ref, yd_ref = global_reference(
-        cs[CS_TARGET], cs[CS_TARGET + 1], y[Y_H], y[Y_HD], y[Y_PHI], y[Y_PHID], cp[CP_E]
+        cs[CS.TARGET], cs[CS.TARGET + 1], y[Y.H], y[Y.HD], y[Y.PHI], y[Y.PHID], cp[CP.E]
     )
     x_hat, y_hat = tool_position_kernel(sc.q, mech)
     xd_hat, yd_hat = tool_velocity_kernel(sc.q, sc.qd, mech)
-    cs[CS_XREF], cs[CS_XREF + 1] = x_ref, y_ref
-    cs[CS_XERR], cs[CS_XERR + 1] = x_ref - x_hat, y_ref - y_hat
-    cs[CS_XDREF], cs[CS_XDREF + 1] = xd_ref, yd_ref
-    on = cp[CP_TASK_ON]
-    kp, kd = cp[CP_KP], cp[CP_KD]
-    vx = on * (xd_ref + kp * (x_ref - x_hat) + kd * (xd_ref - xd_hat)) + res[RES_TASK]
-    vy = on * (yd_ref + kp * (y_ref - y_hat) + kd * (yd_ref - yd_hat)) + res[RES_TASK + 1]
+    cs[CS.XREF], cs[CS.XREF + 1] = x_ref, y_ref
+    cs[CS.XERR], cs[CS.XERR + 1] = x_ref - x_hat, y_ref - y_hat
+    cs[CS.XDREF], cs[CS.XDREF + 1] = xd_ref, yd_ref
+    on = cp[CP.TASK_ON]
+    kp, kd = cp[CP.KP], cp[CP.KD]
+    vx = on * (xd_ref + kp * (x_ref - x_hat) + kd * (xd_ref - xd_hat)) + res[RES.TASK]
+    vy = on * (yd_ref + kp * (y_ref - y_hat) + kd * (yd_ref - yd_hat)) + res[RES.TASK + 1]
     return vx, vy
 
 
@@ -228,21 +256,21 @@ def _joint_reference(
     cs: np.ndarray,
     sc: Scratch,
 ) -> None:
-    """q̇_ref of (13) into cs[CS_QDREF:]: weighted pseudo-inverse plus null-space motion."""
+    """q̇_ref of (13) into cs[CS.QDREF:]: weighted pseudo-inverse plus null-space motion."""
     q, jac, pinv = sc.q, sc.jac, sc.pinv
     jacobian_kernel(q, mech, jac)
     weighted_pinv(jac, sc.winv, pinv)
-    on = cp[CP_JOINT_ON]
-    k0 = cp[CP_K0]
+    on = cp[CP.JOINT_ON]
+    k0 = cp[CP.K0]
     # q̇_0 = −k_0 ∂h/∂q (15); its projection (I − J_W† J) q̇_0 = q̇_0 − J_W† (J q̇_0)
-    g0 = -k0 * cp[CP_HSCALE] * (q[0] - cp[CP_A])
-    g1 = -k0 * cp[CP_HSCALE + 1] * (q[1] - cp[CP_A + 1])
-    g2 = -k0 * cp[CP_HSCALE + 2] * (q[2] - cp[CP_A + 2])
+    g0 = -k0 * cp[CP.HSCALE] * (q[0] - cp[CP.A])
+    g1 = -k0 * cp[CP.HSCALE + 1] * (q[1] - cp[CP.A + 1])
+    g2 = -k0 * cp[CP.HSCALE + 2] * (q[2] - cp[CP.A + 2])
     jx = jac[0, 0] * g0 + jac[0, 1] * g1 + jac[0, 2] * g2
     jy = jac[1, 0] * g0 + jac[1, 1] * g1 + jac[1, 2] * g2
     for i, g in enumerate((g0, g1, g2)):
         classical = pinv[i, 0] * (vx - jx) + pinv[i, 1] * (vy - jy) + g
-        cs[CS_QDREF + i] = on * classical + res[RES_JOINT + i]
+        cs[CS.QDREF + i] = on * classical + res[RES.JOINT + i]
 
 
 @kernel
@@ -257,22 +285,22 @@ def _actuator(
     dt: float,
 ) -> float:
     """Valve command of joint i (Fig. 5): feed-forward (22) + PI with anti-windup, clipped."""
-    v_ref = c_i * cs[CS_QDREF + i]
-    v_hat = c_i * y[Y_QD + i]
-    a = cp[CP_PALPHA]
-    cs[CS_PF + i] = a * cs[CS_PF + i] + (1.0 - a) * y[Y_PA + i]
-    u_ff = cp[CP_FF] * valve_opening_for_speed(v_ref, cs[CS_PF + i], hyd_row) / cp[CP_FFSCALE + i]
+    v_ref = c_i * cs[CS.QDREF + i]
+    v_hat = c_i * y[Y.QD + i]
+    a = cp[CP.PALPHA]
+    cs[CS.PF + i] = a * cs[CS.PF + i] + (1.0 - a) * y[Y.PA + i]
+    u_ff = cp[CP.FF] * valve_opening_for_speed(v_ref, cs[CS.PF + i], hyd_row) / cp[CP.FFSCALE + i]
     err = v_ref - v_hat
-    fb = cp[CP_FB]
-    u = cp[CP_VALVE_ON] * (u_ff + fb * (cp[CP_KPV + i] * err + cs[CS_INT + i])) + res[RES_VALVE + i]
+    fb = cp[CP.FB]
+    u = cp[CP.VALVE_ON] * (u_ff + fb * (cp[CP.KPV + i] * err + cs[CS.INT + i])) + res[RES.VALVE + i]
     # conditional integration: hold the integrator while saturated and pushing further out
     if not (abs(u) >= 1.0 and u * err > 0.0):
-        cs[CS_INT + i] = min(max(cs[CS_INT + i] + fb * cp[CP_KIV + i] * err * dt, -1.0), 1.0)
-    if cp[CP_PASSIVE] != 0.0:
+        cs[CS.INT + i] = min(max(cs[CS.INT + i] + fb * cp[CP.KIV + i] * err * dt, -1.0), 1.0)
+    if cp[CP.PASSIVE] != 0.0:
         u = 0.0
-    cs[CS_VREF + i] = v_ref
-    cs[CS_UFF + i] = u_ff
-    cs[CS_U + i] = u
+    cs[CS.VREF + i] = v_ref
+    cs[CS.UFF + i] = u_ff
+    cs[CS.U + i] = u
     return min(max(u, -1.0), 1.0)
 
 
@@ -313,9 +341,9 @@ def controller_tick(
     ``mech``, ``hyd``: the controller's nominal model; ``sc``: :func:`scratch` arrays.
     """
     for i in range(3):
-        sc.q[i] = y[Y_Q + i]
-        sc.qd[i] = y[Y_QD + i]
-        sc.winv[i] = cp[CP_WINV + i]
+        sc.q[i] = y[Y.Q + i]
+        sc.qd[i] = y[Y.QD + i]
+        sc.winv[i] = cp[CP.WINV + i]
     vx, vy = _task_command(y, res, mech, cp, cs, sc)
     _joint_reference(vx, vy, res, mech, cp, cs, sc)
     c = sc.c

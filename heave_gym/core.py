@@ -8,18 +8,9 @@ each environment's sensor-noise ``numpy.random.Generator``: the closed loop draw
 through its pointers (:func:`heave_gym.sensors.rng_pointers`) and so advances it in place,
 as ``rng.standard_normal`` would (inside the parallel call, with no serial refill before it).
 
-Plant state ``x`` (one row per environment, float64):
-
-===========  =====  =====================================  ======
-slice        name   quantity                               unit
-===========  =====  =====================================  ======
-0:3          q      joint positions q1, q2 (rad), q3 (m)   rad, m
-3:6          qd     joint velocities                       rad/s, m/s
-6:9          pA     piston-side chamber pressures          Pa
-9:12         pB     rod-side chamber pressures             Pa
-12:15        s      valve spool positions (normalised)     1
-15:18        sd     valve spool velocities                 1/s
-===========  =====  =====================================  ======
+Plant state ``x`` (one row per environment, float64): :data:`STATE`, indices ``X.*`` (the
+joint positions and velocities, both chambers' pressures, the spools' positions and
+velocities; table in docs/design.md, "Packed rows"). The tick log is :data:`LOG_ROW`.
 
 Base motion enters as a table of ``(h, ḣ, ḧ, φ, φ̇, φ̈)`` at the controller ticks (from
 :mod:`heave_gym.waves`); inside a tick the integrator evaluates it by quintic Hermite
@@ -35,23 +26,24 @@ import numpy as np
 from numba import prange
 
 from heave_gym._jit import entry, entry_parallel, kernel, tick
-from heave_gym.controller import CS_TARGET, CS_U, controller_tick, global_tool_position, scratch
+from heave_gym.controller import CS, controller_tick, global_tool_position, scratch
 from heave_gym.dynamics import base_frame_acceleration, cylinder_geometry, mass_bias_terms
 from heave_gym.hydraulics import clamp_pressure, cylinder_rates, spool_rates
-from heave_gym.kinematics import MECH_E, MECH_L_CLOSED, tool_position_kernel
+from heave_gym.kinematics import MECH, tool_position_kernel
+from heave_gym.layout import Layout, field
 from heave_gym.sensors import N_NOISE, N_Y, BitGenerator, bit_generator, draw_noise, measure
 from heave_gym.waves import StreamArrays, member_table
 
-IQ, IQD, IPA, IPB, IS, ISD = 0, 3, 6, 9, 12, 15
-NX = 18
-STATE_NAMES = (
-    *(f"q{i}" for i in (1, 2, 3)),
-    *(f"qd{i}" for i in (1, 2, 3)),
-    *(f"pA{i}" for i in (1, 2, 3)),
-    *(f"pB{i}" for i in (1, 2, 3)),
-    *(f"spool{i}" for i in (1, 2, 3)),
-    *(f"spool_rate{i}" for i in (1, 2, 3)),
-)
+STATE = Layout("x", "X", "Plant state", [
+    field("Q", "rad, rad, m", "joint positions q1, q2, q3", size=3, label="q"),
+    field("QD", "rad/s, rad/s, m/s", "joint velocities", size=3, label="qd"),
+    field("PA", "Pa", "piston-side chamber pressures", size=3, label="pA"),
+    field("PB", "Pa", "rod-side chamber pressures", size=3, label="pB"),
+    field("S", "1", "valve spool positions (normalised)", size=3, label="spool"),
+    field("SD", "1/s", "valve spool velocities", size=3, label="spool_rate"),
+])  # fmt: skip
+X = STATE.index
+NX = STATE.size
 
 
 @kernel
@@ -165,10 +157,10 @@ def _cylinder(
     i: int, x: np.ndarray, u: float, length: float, lever: float, mech: np.ndarray, row: np.ndarray
 ) -> tuple[float, float, float, float, float]:
     """Cylinder ``i`` of length l_i and lever C_ii: (ṗ_A, ṗ_B, joint torque C_ii F, ṡ, s̈)."""
-    xp = length - mech[MECH_L_CLOSED + i]
-    xpd = lever * x[IQD + i]
-    dpa, dpb, force = cylinder_rates(xp, xpd, x[IPA + i], x[IPB + i], x[IS + i], row)
-    ds, dsd = spool_rates(x[IS + i], x[ISD + i], u, row)
+    xp = length - mech[MECH.L_CLOSED + i]
+    xpd = lever * x[X.QD + i]
+    dpa, dpb, force = cylinder_rates(xp, xpd, x[X.PA + i], x[X.PB + i], x[X.S + i], row)
+    ds, dsd = spool_rates(x[X.S + i], x[X.SD + i], u, row)
     return dpa, dpb, lever * force, ds, dsd
 
 
@@ -189,7 +181,7 @@ def plant_rhs(
     the three cylinders' parameter rows. Scalars throughout (no scratch array between the
     parts: nothing for the compiler to reload), ``dx`` written once at the end.
     """
-    q1, q2, q3 = x[IQ], x[IQ + 1], x[IQ + 2]
+    q1, q2, q3 = x[X.Q], x[X.Q + 1], x[X.Q + 2]
     c1, s1 = math.cos(q1), math.sin(q1)
     c2, s2 = math.cos(q2), math.sin(q2)
     c12, s12 = math.cos(q1 - q2), math.sin(q1 - q2)
@@ -197,17 +189,17 @@ def plant_rhs(
     a1, b1, t1, d1, e1 = _cylinder(0, x, u[0], l1, k1, mech, hyd[0])
     a2, b2, t2, d2, e2 = _cylinder(1, x, u[1], l2, k2, mech, hyd[1])
     a3, b3, t3, d3, e3 = _cylinder(2, x, u[2], l3, k3, mech, hyd[2])
-    qd1, qd2, qd3 = x[IQD], x[IQD + 1], x[IQD + 2]
+    qd1, qd2, qd3 = x[X.QD], x[X.QD + 1], x[X.QD + 2]
     m11, m12, m13, m22, m33, f1, f2, f3 = mass_bias_terms(
         c1, s1, c12, s12, q3, qd1, qd2, qd3, base, felt, mech
     )
     qdd1, qdd2, qdd3 = solve_sym3(m11, m12, m13, m22, 0.0, m33, t1 - f1, t2 - f2, t3 - f3)
-    dx[IQ], dx[IQ + 1], dx[IQ + 2] = qd1, qd2, qd3
-    dx[IQD], dx[IQD + 1], dx[IQD + 2] = qdd1, qdd2, qdd3
-    dx[IPA], dx[IPA + 1], dx[IPA + 2] = a1, a2, a3
-    dx[IPB], dx[IPB + 1], dx[IPB + 2] = b1, b2, b3
-    dx[IS], dx[IS + 1], dx[IS + 2] = d1, d2, d3
-    dx[ISD], dx[ISD + 1], dx[ISD + 2] = e1, e2, e3
+    dx[X.Q], dx[X.Q + 1], dx[X.Q + 2] = qd1, qd2, qd3
+    dx[X.QD], dx[X.QD + 1], dx[X.QD + 2] = qdd1, qdd2, qdd3
+    dx[X.PA], dx[X.PA + 1], dx[X.PA + 2] = a1, a2, a3
+    dx[X.PB], dx[X.PB + 1], dx[X.PB + 2] = b1, b2, b3
+    dx[X.S], dx[X.S + 1], dx[X.S + 2] = d1, d2, d3
+    dx[X.SD], dx[X.SD + 1], dx[X.SD + 2] = e1, e2, e3
 
 
 def rhs(
@@ -232,8 +224,8 @@ def rhs(
 def guard_pressures(x: np.ndarray, hyd: tuple[np.ndarray, np.ndarray, np.ndarray]) -> None:
     """Pressure guard after each full step (:func:`heave_gym.hydraulics.clamp_pressure`)."""
     for i, row in enumerate(hyd):
-        x[IPA + i] = clamp_pressure(x[IPA + i], row)
-        x[IPB + i] = clamp_pressure(x[IPB + i], row)
+        x[X.PA + i] = clamp_pressure(x[X.PA + i], row)
+        x[X.PB + i] = clamp_pressure(x[X.PB + i], row)
 
 
 @tick
@@ -333,9 +325,15 @@ def advance_open_loop_parallel(
 
 # --- closed loop: sensors → classical controller → valves, every controller tick -------------
 
-LOG_E, LOG_U, LOG_Q = 0, 2, 5
-N_LOG = 8
-LOG_NAMES = ("e_x", "e_y", "u1", "u2", "u3", "q1", "q2", "q3")
+LOG_ROW = Layout("log", "LOG", "Tick log (one row per controller tick)", [
+    field("E", "m", "true global tool-point error X_T − X at the tick's end", size=2,
+          label=("e_x", "e_y")),
+    field("U", "1", "valve commands before the clip", size=3, label="u"),
+    field("Q", "rad, rad, m", "joint positions at the tick's end", size=3, label="q"),
+])  # fmt: skip
+LOG = LOG_ROW.index
+N_LOG = LOG_ROW.size
+LOG_NAMES = LOG_ROW.labels()
 
 
 class Loop(NamedTuple):
@@ -360,12 +358,12 @@ def _log_tick(
     """Row k of the log: the true global tool-point error X_T − X(t_{k+1}), the unclipped
     commands and q (q: scratch)."""
     for i in range(3):
-        log[k, LOG_U + i] = cs[CS_U + i]
-        log[k, LOG_Q + i] = q[i] = x[IQ + i]
+        log[k, LOG.U + i] = cs[CS.U + i]
+        log[k, LOG.Q + i] = q[i] = x[X.Q + i]
     xb, yb = tool_position_kernel(q, mech)
-    gx, gy = global_tool_position(xb, yb, table[k + 1, 0], table[k + 1, 3], mech[MECH_E])
-    log[k, LOG_E] = cs[CS_TARGET] - gx
-    log[k, LOG_E + 1] = cs[CS_TARGET + 1] - gy
+    gx, gy = global_tool_position(xb, yb, table[k + 1, 0], table[k + 1, 3], mech[MECH.E])
+    log[k, LOG.E] = cs[CS.TARGET] - gx
+    log[k, LOG.E + 1] = cs[CS.TARGET + 1] - gy
 
 
 @kernel
@@ -404,10 +402,10 @@ def _closed_loop_one(
     q, qd, pa, pb, base, zk, yk, u = ws.q, ws.qd, lp.pa, lp.pb, ws.base, lp.z, lp.y, sc.u
     for k in range(log.shape[0]):  # copies, not views: no reference count in the tick loop
         for i in range(3):
-            q[i] = x[IQ + i]
-            qd[i] = x[IQD + i]
-            pa[i] = x[IPA + i]
-            pb[i] = x[IPB + i]
+            q[i] = x[X.Q + i]
+            qd[i] = x[X.QD + i]
+            pa[i] = x[X.PA + i]
+            pb[i] = x[X.PB + i]
         for j in range(6):
             base[j] = table[k, j]
         draw_noise(bits, zk)

@@ -12,7 +12,8 @@ payload        K + (L2 + q3) u  (the tool point)     (point mass)          0
 =============  ====================================  ====================  ==================
 
 Cylinders are not separate bodies: their masses are lumped into the booms that carry them
-(parameter file). Base motion is ``base = (h, ḣ, ḧ, φ, φ̇, φ̈)`` (``BASE_*`` indices) with
+(parameter file). Base motion is ``base = (h, ḣ, ḧ, φ, φ̇, φ̈)`` (:data:`BASE_MOTION`, indices
+``BASE.*``) with
 A's global position x_A = [-e cos φ, h - e sin φ] (32), its derivative
 ẋ_A = [e sin φ φ̇, ḣ - e cos φ φ̇] (docs/design.md's correction of (33)) and A(φ) of (31).
 
@@ -57,50 +58,12 @@ import numpy as np
 
 from heave_gym._jit import kernel
 from heave_gym.config import Config
-from heave_gym.kinematics import (
-    MECH_C_INNER,
-    MECH_C_OUTER,
-    MECH_C_TELE,
-    MECH_CYL1_COS,
-    MECH_CYL1_SIN,
-    MECH_CYL1_X,
-    MECH_CYL1_Y,
-    MECH_CYL2_COS,
-    MECH_CYL2_SIN,
-    MECH_CYL2_X,
-    MECH_CYL2_Y,
-    MECH_CYL3_L0,
-    MECH_E,
-    MECH_G,
-    MECH_I_INNER,
-    MECH_I_OUTER,
-    MECH_I_TELE,
-    MECH_L1,
-    MECH_L2,
-    MECH_L_CLOSED,
-    MECH_M_INNER,
-    MECH_M_OUTER,
-    MECH_M_PAYLOAD,
-    MECH_M_TELE,
-    MECH_Q_MAX,
-    MECH_Q_MIN,
-    MECH_QD_MAX,
-    MECH_QD_MIN,
-    MECH_R1,
-    MECH_R2,
-    MECH_STROKE,
-    jacobian_kernel,
-    pack_mechanics,
-    tool_position_kernel,
-)
+from heave_gym.kinematics import MECH, jacobian_kernel, pack_mechanics, tool_position_kernel
+from heave_gym.layout import Layout, field
 
 __all__ = [
-    "BASE_H",
-    "BASE_HD",
-    "BASE_HDD",
-    "BASE_PHI",
-    "BASE_PHID",
-    "BASE_PHIDD",
+    "BASE",
+    "BASE_MOTION",
     "BASE_SIZE",
     "Manipulator",
     "base_frame_acceleration",
@@ -113,13 +76,16 @@ __all__ = [
     "potential_energy_kernel",
 ]
 
-BASE_H = 0
-BASE_HD = 1
-BASE_HDD = 2
-BASE_PHI = 3
-BASE_PHID = 4
-BASE_PHIDD = 5
-BASE_SIZE = 6
+BASE_MOTION = Layout("base", "BASE", "Base motion (a row of the tick tables)", [
+    field("H", "m", "heave h", label="h"),
+    field("HD", "m/s", "heave rate ḣ", label="hd"),
+    field("HDD", "m/s²", "heave acceleration ḧ", label="hdd"),
+    field("PHI", "rad", "pitch φ", label="phi"),
+    field("PHID", "rad/s", "pitch rate φ̇", label="phid"),
+    field("PHIDD", "rad/s²", "pitch acceleration φ̈", label="phidd"),
+])  # fmt: skip
+BASE = BASE_MOTION.index
+BASE_SIZE = BASE_MOTION.size
 
 
 @kernel
@@ -135,18 +101,18 @@ def _angles(q: np.ndarray) -> tuple[float, float, float, float, float, float]:
 @kernel
 def _outer_sums(q3: float, mech: np.ndarray) -> tuple[float, float, float, float, float, float]:
     """Σm, Σ m r, Σ m r², Σ κ m, Σ κ m r and ΣI over the outer boom, extension and payload."""
-    m_o = mech[MECH_M_OUTER]
-    m_t = mech[MECH_M_TELE]
-    m_p = mech[MECH_M_PAYLOAD]
-    r_o = mech[MECH_C_OUTER]
-    r_t = mech[MECH_C_TELE] + q3
-    r_p = mech[MECH_L2] + q3
+    m_o = mech[MECH.M_OUTER]
+    m_t = mech[MECH.M_TELE]
+    m_p = mech[MECH.M_PAYLOAD]
+    r_o = mech[MECH.C_OUTER]
+    r_t = mech[MECH.C_TELE] + q3
+    r_p = mech[MECH.L2] + q3
     m_sum = m_o + m_t + m_p
     m_r = m_o * r_o + m_t * r_t + m_p * r_p
     m_rr = m_o * r_o * r_o + m_t * r_t * r_t + m_p * r_p * r_p
     m_k = m_t + m_p
     m_kr = m_t * r_t + m_p * r_p
-    return m_sum, m_r, m_rr, m_k, m_kr, mech[MECH_I_OUTER] + mech[MECH_I_TELE]
+    return m_sum, m_r, m_rr, m_k, m_kr, mech[MECH.I_OUTER] + mech[MECH.I_TELE]
 
 
 @kernel
@@ -154,11 +120,11 @@ def _mass_entries(
     cq2: float, sq2: float, q3: float, mech: np.ndarray
 ) -> tuple[float, float, float, float, float]:
     """M11, M12, M13, M22, M33 (M23 = 0) of M = Σ m J_kᵀ J_k + I a_k a_kᵀ at (cos q2, sin q2)."""
-    l1 = mech[MECH_L1]
-    c_in = mech[MECH_C_INNER]
+    l1 = mech[MECH.L1]
+    c_in = mech[MECH.C_INNER]
     m_sum, m_r, m_rr, m_k, _, i_sum = _outer_sums(q3, mech)
     m22 = m_rr + i_sum
-    m11 = mech[MECH_M_INNER] * c_in * c_in + mech[MECH_I_INNER] + l1 * l1 * m_sum
+    m11 = mech[MECH.M_INNER] * c_in * c_in + mech[MECH.I_INNER] + l1 * l1 * m_sum
     m11 += 2.0 * l1 * cq2 * m_r + m22
     m12 = -l1 * cq2 * m_r - m22
     m13 = -l1 * sq2 * m_k
@@ -183,13 +149,13 @@ def base_frame_acceleration(base: np.ndarray, mech: np.ndarray) -> tuple[float, 
     """Gravity and base acceleration felt in {b}, A(φ)(ẍ_A + g ŷ): x_A of (32) differentiated
     twice, A(φ) of (31). A function of the base alone: the integrator computes it once per
     base sample for the stages that share it."""
-    e, g = mech[MECH_E], mech[MECH_G]
-    cphi = math.cos(base[BASE_PHI])
-    sphi = math.sin(base[BASE_PHI])
-    phid = base[BASE_PHID]
-    phidd = base[BASE_PHIDD]
+    e, g = mech[MECH.E], mech[MECH.G]
+    cphi = math.cos(base[BASE.PHI])
+    sphi = math.sin(base[BASE.PHI])
+    phid = base[BASE.PHID]
+    phidd = base[BASE.PHIDD]
     ax = e * (cphi * phid * phid + sphi * phidd)
-    ay = base[BASE_HDD] + e * (sphi * phid * phid - cphi * phidd) + g
+    ay = base[BASE.HDD] + e * (sphi * phid * phid - cphi * phidd) + g
     return cphi * ax + sphi * ay, -sphi * ax + cphi * ay
 
 
@@ -243,13 +209,13 @@ def mass_bias_terms(
     """(M11, M12, M13, M22, M33, b1, b2, b3) of :func:`mass_bias_kernel` from cos, sin of q1
     and of q1 − q2, with ``felt`` = :func:`base_frame_acceleration` of ``base``. Scalars in and
     out: the integrator's right-hand side keeps them in registers."""
-    l1 = mech[MECH_L1]
-    c_in = mech[MECH_C_INNER]
+    l1 = mech[MECH.L1]
+    c_in = mech[MECH.C_INNER]
     cq2, sq2 = c1 * c12 + s1 * s12, s1 * c12 - c1 * s12
     m11, m12, m13, m22, m33 = _mass_entries(cq2, sq2, q3, mech)
     gbx, gby = felt
-    phidd = base[BASE_PHIDD]
-    w1 = base[BASE_PHID] + qd1
+    phidd = base[BASE.PHIDD]
+    w1 = base[BASE.PHID] + qd1
     w2 = w1 - qd2
     m_sum, m_r, m_rr, m_k, m_kr, i_sum = _outer_sums(q3, mech)
     au = -l1 * w1 * w1 * cq2 - l1 * phidd * sq2 + c12 * gbx + s12 * gby
@@ -257,8 +223,8 @@ def mass_bias_terms(
     sum_wu = m_sum * au - m_r * w2 * w2
     sum_wn = m_sum * an + m_r * phidd + 2.0 * w2 * m_k * qd3
     sum_rwn = m_r * an + m_rr * phidd + 2.0 * w2 * m_kr * qd3
-    inner = mech[MECH_M_INNER] * c_in * (c_in * phidd - s1 * gbx + c1 * gby)
-    inner += mech[MECH_I_INNER] * phidd
+    inner = mech[MECH.M_INNER] * c_in * (c_in * phidd - s1 * gbx + c1 * gby)
+    inner += mech[MECH.I_INNER] * phidd
     b1 = inner + l1 * (cq2 * sum_wn - sq2 * sum_wu) + sum_rwn + i_sum * phidd
     return m11, m12, m13, m22, m33, b1, -sum_rwn - i_sum * phidd, m_k * au - m_kr * w2 * w2
 
@@ -277,9 +243,9 @@ def kinetic_energy_kernel(q: np.ndarray, qd: np.ndarray, mech: np.ndarray) -> fl
 def potential_energy_kernel(q: np.ndarray, phi: float, mech: np.ndarray) -> float:
     """Gravitational energy g Σ m_k y_k, heights from A, with the base at rest at pitch φ, J."""
     m_sum, m_r, _, _, _, _ = _outer_sums(q[2], mech)
-    knuckle_moment = mech[MECH_M_INNER] * mech[MECH_C_INNER] + m_sum * mech[MECH_L1]
+    knuckle_moment = mech[MECH.M_INNER] * mech[MECH.C_INNER] + m_sum * mech[MECH.L1]
     height = knuckle_moment * math.sin(q[0] + phi) + m_r * math.sin(q[0] - q[1] + phi)
-    return mech[MECH_G] * height
+    return mech[MECH.G] * height
 
 
 @kernel
@@ -288,22 +254,22 @@ def cylinder_geometry(
 ) -> tuple[float, float, float, float, float, float]:
     """(l1, l2, l3, C11, C22, C33): cylinder lengths l_i and C_ii = ∂l_i/∂q_i of (17)-(18)
     from cos, sin of q1 and of q2 (scalars, for the integrator's right-hand side)."""
-    r1 = mech[MECH_R1]
-    ux = c1 * mech[MECH_CYL1_COS] - s1 * mech[MECH_CYL1_SIN]
-    uy = s1 * mech[MECH_CYL1_COS] + c1 * mech[MECH_CYL1_SIN]
-    dx = r1 * ux - mech[MECH_CYL1_X]
-    dy = r1 * uy - mech[MECH_CYL1_Y]
+    r1 = mech[MECH.R1]
+    ux = c1 * mech[MECH.CYL1_COS] - s1 * mech[MECH.CYL1_SIN]
+    uy = s1 * mech[MECH.CYL1_COS] + c1 * mech[MECH.CYL1_SIN]
+    dx = r1 * ux - mech[MECH.CYL1_X]
+    dy = r1 * uy - mech[MECH.CYL1_Y]
     l1 = math.sqrt(dx * dx + dy * dy)
     k1 = r1 * (dy * ux - dx * uy) / l1
 
-    r2 = mech[MECH_R2]
-    vx = mech[MECH_CYL2_COS] * c2 + mech[MECH_CYL2_SIN] * s2
-    vy = mech[MECH_CYL2_SIN] * c2 - mech[MECH_CYL2_COS] * s2
-    dx = r2 * vx - mech[MECH_CYL2_X]
-    dy = r2 * vy - mech[MECH_CYL2_Y]
+    r2 = mech[MECH.R2]
+    vx = mech[MECH.CYL2_COS] * c2 + mech[MECH.CYL2_SIN] * s2
+    vy = mech[MECH.CYL2_SIN] * c2 - mech[MECH.CYL2_COS] * s2
+    dx = r2 * vx - mech[MECH.CYL2_X]
+    dy = r2 * vy - mech[MECH.CYL2_Y]
     l2 = math.sqrt(dx * dx + dy * dy)
     k2 = r2 * (dx * vy - dy * vx) / l2
-    return l1, l2, mech[MECH_CYL3_L0] + q3, k1, k2, 1.0
+    return l1, l2, mech[MECH.CYL3_L0] + q3, k1, k2, 1.0
 
 
 @kernel
@@ -344,32 +310,32 @@ class Manipulator:
     @property
     def q_min(self) -> np.ndarray:
         """Lower joint limits y^L (rad, rad, m)."""
-        return self._slice(MECH_Q_MIN)
+        return self._slice(MECH.Q_MIN)
 
     @property
     def q_max(self) -> np.ndarray:
         """Upper joint limits y^U (rad, rad, m)."""
-        return self._slice(MECH_Q_MAX)
+        return self._slice(MECH.Q_MAX)
 
     @property
     def qd_min(self) -> np.ndarray:
         """Lower joint speed limits v^L of (11) (rad/s, rad/s, m/s)."""
-        return self._slice(MECH_QD_MIN)
+        return self._slice(MECH.QD_MIN)
 
     @property
     def qd_max(self) -> np.ndarray:
         """Upper joint speed limits v^U of (11) (rad/s, rad/s, m/s)."""
-        return self._slice(MECH_QD_MAX)
+        return self._slice(MECH.QD_MAX)
 
     @property
     def closed_lengths(self) -> np.ndarray:
         """Cylinders' fully retracted pin-to-pin lengths (m)."""
-        return self._slice(MECH_L_CLOSED)
+        return self._slice(MECH.L_CLOSED)
 
     @property
     def strokes(self) -> np.ndarray:
         """Cylinders' strokes (m)."""
-        return self._slice(MECH_STROKE)
+        return self._slice(MECH.STROKE)
 
     def cylinder_sweep(self, joint: int, n: int = 401) -> tuple[np.ndarray, np.ndarray]:
         """Length l_i and lever C_ii of cylinder ``joint`` at ``n`` points from its joint's

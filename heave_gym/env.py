@@ -14,7 +14,7 @@ from gymnasium.error import ResetNeeded
 
 from heave_gym.batch import FAILURE, EnvBatch
 from heave_gym.config import Config, load_config
-from heave_gym.controller import CS_TARGET
+from heave_gym.controller import CS
 
 __all__ = ["HeaveCompEnv", "make_config"]
 
@@ -223,7 +223,7 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
         sim = self.batch.sim
         t = float(self.batch.steps[0] * self.dt)
         frame = self._renderer.frame(
-            sim.plant.joint_positions()[0], sim.motions[0](t), sim.cs[0, CS_TARGET : CS_TARGET + 2],
+            sim.plant.joint_positions()[0], sim.motions[0](t), sim.cs[0, CS.TARGET : CS.TARGET + 2],
             np.array(self._trace).reshape(-1, 2), t,
         )  # fmt: skip
         if self.render_mode == "human":

@@ -107,18 +107,18 @@ class Recorder:
     def record(self, k: int, log: np.ndarray, sim: Simulation) -> None:
         """Agent step ``k``'s tick log (N, ticks, N_LOG) and the state after it."""
         m = self.m
-        self.e[:, k * m : (k + 1) * m] = log[:, :, core.LOG_E : core.LOG_E + 2]
+        self.e[:, k * m : (k + 1) * m] = log[:, :, core.LOG.E : core.LOG.E + 2]
         after = self.keep[k * m : (k + 1) * m]
         if after.any():
-            u = log[:, after, core.LOG_U : core.LOG_U + 3]
+            u = log[:, after, core.LOG.U : core.LOG.U + 3]
             self.sat += np.count_nonzero(np.any(np.abs(u) >= 1.0, axis=-1), axis=1)
-            q = log[:, after, core.LOG_Q : core.LOG_Q + 3]
+            q = log[:, after, core.LOG.Q : core.LOG.Q + 3]
             self.margin = np.minimum(self.margin, joint_margin(q, self.q_min, self.q_max).min(1))
         if self.trace.shape[1]:
             row = self.trace[:, k]
             row[:, 0] = (k + 1) * m * self.dt_ctrl
             row[:, _LOG] = log[:, -1, :]
-            row[:, _PRESSURES] = sim.plant.state[:, core.IPA : core.IPB + 3]
+            row[:, _PRESSURES] = sim.plant.state[:, core.X.PA : core.X.PB + 3]
             base = [sim.motions[i](row[i, 0])[[0, 3]] for i in range(row.shape[0])]
             row[:, _PRESSURES.stop :] = base  # h, φ
 
@@ -231,7 +231,7 @@ def sinusoid_response(config: Config) -> tuple[float, HeaveResponse]:
     log = np.concatenate([sim.run() for _ in range(n)], axis=1)[0]
     t = config.sim.dt_ctrl * np.arange(1, log.shape[0] + 1)  # row k: the error at t_{k+1}
     keep = t > SINUSOID_FIT[0]
-    e_y, sine = log[keep, core.LOG_E + 1], config.waves.sinusoid
+    e_y, sine = log[keep, core.LOG.E + 1], config.waves.sinusoid
     fit = heave_response(
         t[keep], e_y, sine.heave_amplitude, 2.0 * np.pi * sine.heave_frequency,
         sine.heave_phase, config.controller.kp, config.sensors.mru_latency * config.sim.dt_ctrl,

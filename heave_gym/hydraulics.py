@@ -52,51 +52,27 @@ Calling order (the integrator, every RK4 stage, each cylinder i with row = hyd[i
 The hydraulic states are (p_A, p_B, s, ṡ) per cylinder; after each full step
 ``p = clamp_pressure(p, row)`` for both chambers. Initial pressures at rest:
 ``steady_motion(0.0, F_hold, row)[1:]`` with F_hold the piston force that holds the pose.
+
+The parameter rows ``hyd`` (3, N_HYD) are the layout :data:`HYDRAULICS` (indices ``HYD.*``,
+table in docs/design.md, "Packed rows"), packed by :func:`pack_hydraulics`.
 """
 
 from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from heave_gym._jit import kernel
 from heave_gym.config import Config, ConfigError
+from heave_gym.layout import Field, Layout, field, lookup
 
 __all__ = [
-    "AREA_A",
-    "AREA_B",
-    "BETA",
-    "C_STOP",
-    "FF_DP_MIN",
-    "F_COULOMB",
-    "F_STRIBECK",
-    "G_CAV",
-    "G_RELIEF",
-    "K_STOP",
-    "K_VALVE",
-    "LEAK",
+    "HYD",
+    "HYDRAULICS",
     "N_HYD",
-    "P_FLOOR",
-    "P_GUARD_HI",
-    "P_GUARD_LO",
-    "P_LAMINAR2",
-    "P_RELIEF",
-    "P_SUPPLY",
-    "P_TANK",
-    "RAMP_EPS",
-    "RAMP_INV",
-    "SPOOL_2ZW",
-    "SPOOL_W2",
-    "STOP_RAMP_INV",
-    "STRIBECK_INV2",
-    "STROKE",
-    "VISCOUS",
-    "VOL_A0",
-    "VOL_B0",
-    "V_SMOOTH2",
     "chamber_flows",
     "clamp_pressure",
     "cylinder_rates",
@@ -112,76 +88,95 @@ __all__ = [
     "valve_opening_for_speed",
 ]
 
-# Packed row of one cylinder: ``pack_hydraulics(config, strokes)[i, COLUMN]``.
-#
-# | column       | meaning                                                   | unit          |
-# |--------------|-----------------------------------------------------------|---------------|
-# | AREA_A       | piston-side area A_A                                      | m²            |
-# | AREA_B       | rod-side (annulus) area A_B                               | m²            |
-# | STROKE       | stroke (from the caller, manipulator geometry)            | m             |
-# | VOL_A0       | dead volume of chamber A incl. hoses, V_A at x = 0        | m³            |
-# | VOL_B0       | dead volume of chamber B incl. hoses, V_B at x = stroke   | m³            |
-# | BETA         | effective bulk modulus β (oil + hoses)                    | Pa            |
-# | P_SUPPLY     | supply pressure p_S                                       | Pa            |
-# | P_TANK       | tank (return) pressure p_T                                | Pa            |
-# | K_VALVE      | orifice gain per edge K = Q_N/√Δp_N                       | m³/(s·√Pa)    |
-# | P_LAMINAR2   | p_tr², square of the laminar transition pressure          | Pa²           |
-# | LEAK         | internal leakage coefficient C_L (A → B)                  | m³/(s·Pa)     |
-# | SPOOL_W2     | ω_v², spool natural frequency squared                     | 1/s²          |
-# | SPOOL_2ZW    | 2 ζ_v ω_v                                                 | 1/s           |
-# | F_COULOMB    | Coulomb friction F_C                                      | N             |
-# | F_STRIBECK   | S·(F_S − F_C), the Stribeck excess (0 when switched off)  | N             |
-# | STRIBECK_INV2| 1/v_st², inverse square of the Stribeck velocity         | s²/m²         |
-# | V_SMOOTH2    | v_ε², smooth-sign velocity squared                        | m²/s²         |
-# | VISCOUS      | viscous friction coefficient b                            | N·s/m         |
-# | K_STOP       | end-stop stiffness                                        | N/m           |
-# | C_STOP       | end-stop damping (fully ramped in)                        | N·s/m         |
-# | STOP_RAMP_INV| 1/δ_c, δ_c the penetration where the stop damping is full | 1/m           |
-# | P_RELIEF     | relief (cracking) pressure p_rel                          | Pa            |
-# | P_FLOOR      | anti-cavitation floor p_floor                             | Pa            |
-# | G_RELIEF     | relief flow gain G_rel                                    | m³/(s·Pa)     |
-# | G_CAV        | anti-cavitation flow gain G_cav                           | m³/(s·Pa)     |
-# | RAMP_EPS     | width ε of the C¹ ramp of relief and anti-cavitation      | Pa            |
-# | RAMP_INV     | 1/ε                                                       | 1/Pa          |
-# | P_GUARD_LO   | integrator guard, lower: p_floor − band                   | Pa            |
-# | P_GUARD_HI   | integrator guard, upper: p_rel + band                     | Pa            |
-# | FF_DP_MIN    | smallest edge drop the feed-forward inverse (22) uses     | Pa            |
-AREA_A = 0
-AREA_B = 1
-STROKE = 2
-VOL_A0 = 3
-VOL_B0 = 4
-BETA = 5
-P_SUPPLY = 6
-P_TANK = 7
-K_VALVE = 8
-P_LAMINAR2 = 9
-LEAK = 10
-SPOOL_W2 = 11
-SPOOL_2ZW = 12
-F_COULOMB = 13
-F_STRIBECK = 14
-STRIBECK_INV2 = 15
-V_SMOOTH2 = 16
-VISCOUS = 17
-K_STOP = 18
-C_STOP = 19
-STOP_RAMP_INV = 20
-P_RELIEF = 21
-P_FLOOR = 22
-G_RELIEF = 23
-G_CAV = 24
-RAMP_EPS = 25
-RAMP_INV = 26
-P_GUARD_LO = 27
-P_GUARD_HI = 28
-FF_DP_MIN = 29
-N_HYD = 30
+_H = "hydraulics."
 
 
-def _vec(section: Config, key: str) -> np.ndarray:
-    """A per-cylinder list of the parameter file as a float array (3,)."""
-    return np.asarray(section[key], dtype=np.float64)
+def _vec(
+    key: str, f: Callable[[np.ndarray], np.ndarray] = lambda v: v
+) -> Callable[[Config], np.ndarray]:
+    """The value: ``f`` of a per-cylinder list of the file as a float array (3,)."""
+    return lambda c: f(np.asarray(lookup(c, key), dtype=np.float64))
+
+
+def _h(name: str, unit: str, meaning: str, key: str) -> Field:
+    return field(name, unit, meaning, _H + key, value=_vec(_H + key))
+
+
+def _omega(c: Config) -> np.ndarray:
+    """ω_v = 2π · bandwidth (3,), rad/s."""
+    return 2.0 * math.pi * np.asarray(c.hydraulics.valve.bandwidth, dtype=np.float64)
+
+
+def _stribeck_excess(c: Config) -> np.ndarray | float:
+    fric = c.hydraulics.friction
+    excess = np.asarray(fric.static, dtype=np.float64) - np.asarray(fric.coulomb, dtype=np.float64)
+    return excess if fric.stribeck else 0.0
+
+
+_CYL, _VALVE, _FRIC, _STOP, _LIM = "cylinder.", "valve.", "friction.", "end_stop.", "limits."
+HYDRAULICS = Layout("hyd", "HYD", "Hydraulics, one row per cylinder", [
+    field("AREA_A", "m²", "piston-side area A_A", _H + _CYL + "bore_diameter",
+          value=_vec(_H + _CYL + "bore_diameter", lambda d: 0.25 * math.pi * d**2)),
+    field("AREA_B", "m²", "rod-side (annulus) area A_B", _H + _CYL + "bore_diameter",
+          _H + _CYL + "rod_diameter", value=lambda c: 0.25 * math.pi * (
+              np.asarray(c.hydraulics.cylinder.bore_diameter, dtype=np.float64) ** 2
+              - np.asarray(c.hydraulics.cylinder.rod_diameter, dtype=np.float64) ** 2)),
+    field("STROKE", "m", "stroke (the caller's: the manipulator geometry owns it)",
+          "manipulator.cyl_stroke", value=_vec("manipulator.cyl_stroke")),
+    _h("VOL_A0", "m³", "dead volume of chamber A incl. hoses, V_A at x = 0",
+       _CYL + "dead_volume_a"),
+    _h("VOL_B0", "m³", "dead volume of chamber B incl. hoses, V_B at x = stroke",
+       _CYL + "dead_volume_b"),
+    field("BETA", "Pa", "effective bulk modulus β (oil + hoses)", _H + "bulk_modulus"),
+    field("P_SUPPLY", "Pa", "supply pressure p_S", _H + "supply_pressure"),
+    field("P_TANK", "Pa", "tank (return) pressure p_T", _H + "tank_pressure"),
+    field("K_VALVE", "m³/(s·√Pa)", "orifice gain per edge K = Q_N/√Δp_N",
+          _H + _VALVE + "nominal_flow", _H + _VALVE + "nominal_pressure_drop",
+          value=lambda c: np.asarray(c.hydraulics.valve.nominal_flow, dtype=np.float64)
+          / math.sqrt(c.hydraulics.valve.nominal_pressure_drop)),
+    field("P_LAMINAR2", "Pa²", "p_tr², square of the laminar transition pressure",
+          _H + _VALVE + "laminar_pressure", value=lambda c: c.hydraulics.valve.laminar_pressure**2),
+    _h("LEAK", "m³/(s·Pa)", "internal leakage coefficient C_L (A → B)",
+       _CYL + "leakage_coefficient"),
+    field("SPOOL_W2", "1/s²", "ω_v², spool natural frequency squared", _H + _VALVE + "bandwidth",
+          value=lambda c: _omega(c) ** 2),
+    field("SPOOL_2ZW", "1/s", "2 ζ_v ω_v", _H + _VALVE + "bandwidth", _H + _VALVE + "damping",
+          value=lambda c: 2.0 * np.asarray(c.hydraulics.valve.damping, dtype=np.float64)
+          * _omega(c)),
+    _h("F_COULOMB", "N", "Coulomb friction F_C", _FRIC + "coulomb"),
+    field("F_STRIBECK", "N", "S·(F_S − F_C), the Stribeck excess (0 when switched off)",
+          _H + _FRIC + "static", _H + _FRIC + "coulomb", _H + _FRIC + "stribeck",
+          value=_stribeck_excess),
+    field("STRIBECK_INV2", "s²/m²", "1/v_st², inverse square of the Stribeck velocity",
+          _H + _FRIC + "stribeck_velocity",
+          value=_vec(_H + _FRIC + "stribeck_velocity", lambda v: 1.0 / v**2)),
+    field("V_SMOOTH2", "m²/s²", "v_ε², smooth-sign velocity squared",
+          _H + _FRIC + "smoothing_velocity",
+          value=_vec(_H + _FRIC + "smoothing_velocity", lambda v: v**2)),
+    _h("VISCOUS", "N·s/m", "viscous friction coefficient b", _FRIC + "viscous"),
+    _h("K_STOP", "N/m", "end-stop stiffness", _STOP + "stiffness"),
+    _h("C_STOP", "N·s/m", "end-stop damping (fully ramped in)", _STOP + "damping"),
+    field("STOP_RAMP_INV", "1/m", "1/δ_c, δ_c the penetration where the stop damping is full",
+          _H + _STOP + "damping_ramp", value=lambda c: 1.0 / c.hydraulics.end_stop.damping_ramp),
+    field("P_RELIEF", "Pa", "relief (cracking) pressure p_rel", _H + _LIM + "relief_pressure"),
+    field("P_FLOOR", "Pa", "anti-cavitation floor p_floor", _H + _LIM + "floor_pressure"),
+    _h("G_RELIEF", "m³/(s·Pa)", "relief flow gain G_rel", _LIM + "relief_gain"),
+    _h("G_CAV", "m³/(s·Pa)", "anti-cavitation flow gain G_cav", _LIM + "cavitation_gain"),
+    field("RAMP_EPS", "Pa", "width ε of the C¹ ramp of relief and anti-cavitation",
+          _H + _LIM + "ramp_width"),
+    field("RAMP_INV", "1/Pa", "1/ε", _H + _LIM + "ramp_width",
+          value=lambda c: 1.0 / c.hydraulics.limits.ramp_width),
+    field("P_GUARD_LO", "Pa", "integrator guard, lower: p_floor − band",
+          _H + _LIM + "floor_pressure", _H + _LIM + "guard_band",
+          value=lambda c: c.hydraulics.limits.floor_pressure - c.hydraulics.limits.guard_band),
+    field("P_GUARD_HI", "Pa", "integrator guard, upper: p_rel + band",
+          _H + _LIM + "relief_pressure", _H + _LIM + "guard_band",
+          value=lambda c: c.hydraulics.limits.relief_pressure + c.hydraulics.limits.guard_band),
+    field("FF_DP_MIN", "Pa", "smallest edge drop the feed-forward inverse (22) uses",
+          _H + _VALVE + "feedforward_min_drop"),
+], rows=3)  # fmt: skip
+HYD = HYDRAULICS.index
+N_HYD = HYDRAULICS.size
 
 
 def _check_order(named: Sequence[tuple[str, float]]) -> None:
@@ -192,7 +187,7 @@ def _check_order(named: Sequence[tuple[str, float]]) -> None:
 
 
 def pack_hydraulics(config: Config, strokes: Sequence[float]) -> np.ndarray:
-    """Packed (3, N_HYD) float64 parameter rows, one per cylinder (column table above).
+    """Packed (3, N_HYD) float64 parameter rows, one per cylinder (:data:`HYDRAULICS`).
 
     ``strokes`` are the cylinders' strokes in m (the manipulator geometry owns them).
     """
@@ -200,56 +195,20 @@ def pack_hydraulics(config: Config, strokes: Sequence[float]) -> np.ndarray:
     stroke = np.asarray(strokes, dtype=np.float64)
     if stroke.shape != (3,) or not np.all(stroke > 0.0):
         raise ConfigError(f"strokes: expected 3 positive lengths in m, got {strokes!r}")
-    cyl, valve, fric, stop, lim = h.cylinder, h.valve, h.friction, h.end_stop, h.limits
-    bore = _vec(cyl, "bore_diameter")
-    rod = _vec(cyl, "rod_diameter")
-    if np.any(rod >= bore):
+    if np.any(np.asarray(h.cylinder.rod_diameter) >= np.asarray(h.cylinder.bore_diameter)):
         raise ConfigError(
             "hydraulics.cylinder.rod_diameter: each rod must be thinner than its bore"
         )
     _check_order(
         [
-            ("hydraulics.limits.floor_pressure", lim.floor_pressure),
+            ("hydraulics.limits.floor_pressure", h.limits.floor_pressure),
             ("hydraulics.tank_pressure", h.tank_pressure),
             ("hydraulics.supply_pressure", h.supply_pressure),
-            ("hydraulics.limits.relief_pressure", lim.relief_pressure),
+            ("hydraulics.limits.relief_pressure", h.limits.relief_pressure),
         ]
     )
-    omega = 2.0 * math.pi * _vec(valve, "bandwidth")
-    f_c = _vec(fric, "coulomb")
-    v_st = _vec(fric, "stribeck_velocity")
-    rows = np.zeros((3, N_HYD))
-    rows[:, AREA_A] = 0.25 * math.pi * bore**2
-    rows[:, AREA_B] = 0.25 * math.pi * (bore**2 - rod**2)
-    rows[:, STROKE] = stroke
-    rows[:, VOL_A0] = _vec(cyl, "dead_volume_a")
-    rows[:, VOL_B0] = _vec(cyl, "dead_volume_b")
-    rows[:, BETA] = h.bulk_modulus
-    rows[:, P_SUPPLY] = h.supply_pressure
-    rows[:, P_TANK] = h.tank_pressure
-    rows[:, K_VALVE] = _vec(valve, "nominal_flow") / math.sqrt(valve.nominal_pressure_drop)
-    rows[:, P_LAMINAR2] = valve.laminar_pressure**2
-    rows[:, LEAK] = _vec(cyl, "leakage_coefficient")
-    rows[:, SPOOL_W2] = omega**2
-    rows[:, SPOOL_2ZW] = 2.0 * _vec(valve, "damping") * omega
-    rows[:, F_COULOMB] = f_c
-    excess = _vec(fric, "static") - f_c
-    rows[:, F_STRIBECK] = excess if fric.stribeck else 0.0
-    rows[:, STRIBECK_INV2] = 1.0 / v_st**2
-    rows[:, V_SMOOTH2] = _vec(fric, "smoothing_velocity") ** 2
-    rows[:, VISCOUS] = _vec(fric, "viscous")
-    rows[:, K_STOP] = _vec(stop, "stiffness")
-    rows[:, C_STOP] = _vec(stop, "damping")
-    rows[:, STOP_RAMP_INV] = 1.0 / stop.damping_ramp
-    rows[:, P_RELIEF] = lim.relief_pressure
-    rows[:, P_FLOOR] = lim.floor_pressure
-    rows[:, G_RELIEF] = _vec(lim, "relief_gain")
-    rows[:, G_CAV] = _vec(lim, "cavitation_gain")
-    rows[:, RAMP_EPS] = lim.ramp_width
-    rows[:, RAMP_INV] = 1.0 / lim.ramp_width
-    rows[:, P_GUARD_LO] = lim.floor_pressure - lim.guard_band
-    rows[:, P_GUARD_HI] = lim.relief_pressure + lim.guard_band
-    rows[:, FF_DP_MIN] = valve.feedforward_min_drop
+    rows = HYDRAULICS.pack(config)
+    rows[:, HYD.STROKE] = stroke
     return rows
 
 
@@ -272,15 +231,15 @@ def valve_flows(p_a: float, p_b: float, s: float, row: np.ndarray) -> tuple[floa
     """
     sc = min(max(s, -1.0), 1.0)
     if sc >= 0.0:
-        dp_a = row[P_SUPPLY] - p_a
-        dp_b = p_b - row[P_TANK]
+        dp_a = row[HYD.P_SUPPLY] - p_a
+        dp_b = p_b - row[HYD.P_TANK]
     else:
-        dp_a = p_a - row[P_TANK]
-        dp_b = row[P_SUPPLY] - p_b
-    p2 = row[P_LAMINAR2]
+        dp_a = p_a - row[HYD.P_TANK]
+        dp_b = row[HYD.P_SUPPLY] - p_b
+    p2 = row[HYD.P_LAMINAR2]
     r_a = math.sqrt(math.sqrt(dp_a * dp_a + p2))
     r_b = math.sqrt(math.sqrt(dp_b * dp_b + p2))
-    ks = row[K_VALVE] * sc / (r_a * r_b)  # one division for both edges
+    ks = row[HYD.K_VALVE] * sc / (r_a * r_b)  # one division for both edges
     return ks * dp_a * r_b, -ks * dp_b * r_a
 
 
@@ -294,9 +253,9 @@ def _ramp(excess: float, eps: float, inv_eps: float) -> float:
 @kernel
 def _limit_flow(p: float, row: np.ndarray) -> float:
     """Net flow into a chamber from its anti-cavitation and relief valves, m³/s."""
-    eps, inv = row[RAMP_EPS], row[RAMP_INV]
-    cav = _ramp(row[P_FLOOR] - p, eps, inv)
-    return row[G_CAV] * cav - row[G_RELIEF] * _ramp(p - row[P_RELIEF], eps, inv)
+    eps, inv = row[HYD.RAMP_EPS], row[HYD.RAMP_INV]
+    cav = _ramp(row[HYD.P_FLOOR] - p, eps, inv)
+    return row[HYD.G_CAV] * cav - row[HYD.G_RELIEF] * _ramp(p - row[HYD.P_RELIEF], eps, inv)
 
 
 @kernel
@@ -307,7 +266,7 @@ def chamber_flows(p_a: float, p_b: float, s: float, row: np.ndarray) -> tuple[fl
     pressure build-up is ṗ_A = β/V_A (q_A − A_A ẋ), ṗ_B = β/V_B (q_B + A_B ẋ).
     """
     q_a, q_b = valve_flows(p_a, p_b, s, row)
-    leak = row[LEAK] * (p_a - p_b)
+    leak = row[HYD.LEAK] * (p_a - p_b)
     return q_a - leak + _limit_flow(p_a, row), q_b + leak + _limit_flow(p_b, row)
 
 
@@ -315,10 +274,10 @@ def chamber_flows(p_a: float, p_b: float, s: float, row: np.ndarray) -> tuple[fl
 def friction_force(xd: float, row: np.ndarray) -> float:
     """Smoothed Coulomb + viscous friction (optional Stribeck peak), N, opposing ẋ."""
     xd2 = xd * xd
-    level = row[F_COULOMB]
-    if row[F_STRIBECK] != 0.0:  # a parameter switch: perfectly predicted
-        level += row[F_STRIBECK] / (1.0 + xd2 * row[STRIBECK_INV2])
-    return level * xd / math.sqrt(xd2 + row[V_SMOOTH2]) + row[VISCOUS] * xd
+    level = row[HYD.F_COULOMB]
+    if row[HYD.F_STRIBECK] != 0.0:  # a parameter switch: perfectly predicted
+        level += row[HYD.F_STRIBECK] / (1.0 + xd2 * row[HYD.STRIBECK_INV2])
+    return level * xd / math.sqrt(xd2 + row[HYD.V_SMOOTH2]) + row[HYD.VISCOUS] * xd
 
 
 @kernel
@@ -328,9 +287,9 @@ def end_stop_force(x: float, xd: float, row: np.ndarray) -> float:
     The damping ramps in over the first δ_c of penetration (force continuous at contact) and
     each stop's force is clipped at zero, so a stop only pushes (no sticking).
     """
-    k, c, inv = row[K_STOP], row[C_STOP], row[STOP_RAMP_INV]
+    k, c, inv = row[HYD.K_STOP], row[HYD.C_STOP], row[HYD.STOP_RAMP_INV]
     low = max(-x, 0.0)
-    high = max(x - row[STROKE], 0.0)
+    high = max(x - row[HYD.STROKE], 0.0)
     f_low = max(k * low - c * min(low * inv, 1.0) * xd, 0.0)
     f_high = max(k * high + c * min(high * inv, 1.0) * xd, 0.0)
     return f_low - f_high
@@ -345,11 +304,11 @@ def cylinder_rates(
     ṗ_A = β/V_A (q_A − A_A ẋ), ṗ_B = β/V_B (q_B + A_B ẋ) with the net flows of
     :func:`chamber_flows` (valve eqs (20)-(21)); F = p_A A_A − p_B A_B − friction + end stops.
     """
-    a_a, a_b = row[AREA_A], row[AREA_B]
+    a_a, a_b = row[HYD.AREA_A], row[HYD.AREA_B]
     q_a, q_b = chamber_flows(p_a, p_b, s, row)
-    v_a = row[VOL_A0] + a_a * x
-    v_b = row[VOL_B0] + a_b * (row[STROKE] - x)
-    scale = row[BETA] / (v_a * v_b)  # one division for both chambers
+    v_a = row[HYD.VOL_A0] + a_a * x
+    v_b = row[HYD.VOL_B0] + a_b * (row[HYD.STROKE] - x)
+    scale = row[HYD.BETA] / (v_a * v_b)  # one division for both chambers
     dp_a = (q_a - a_a * xd) * v_b * scale
     dp_b = (q_b + a_b * xd) * v_a * scale
     force = p_a * a_a - p_b * a_b - friction_force(xd, row) + end_stop_force(x, xd, row)
@@ -360,13 +319,13 @@ def cylinder_rates(
 def spool_rates(s: float, sd: float, u_cmd: float, row: np.ndarray) -> tuple[float, float]:
     """Spool dynamics (ṡ, s̈): second order towards the command clipped to ±1."""
     u = min(max(u_cmd, -1.0), 1.0)
-    return sd, row[SPOOL_W2] * (u - s) - row[SPOOL_2ZW] * sd
+    return sd, row[HYD.SPOOL_W2] * (u - s) - row[HYD.SPOOL_2ZW] * sd
 
 
 @kernel
 def clamp_pressure(p: float, row: np.ndarray) -> float:
     """Integrator guard after each step: p clipped to [p_floor − band, p_rel + band], Pa."""
-    return min(max(p, row[P_GUARD_LO]), row[P_GUARD_HI])
+    return min(max(p, row[HYD.P_GUARD_LO]), row[HYD.P_GUARD_HI])
 
 
 @kernel
@@ -374,13 +333,13 @@ def valve_opening_for_speed(v: float, p_a: float, row: np.ndarray) -> float:
     """Feed-forward spool opening for piston speed v at measured p_A, eq (22) (unclipped).
 
     u = A_A v / Q_N · √(Δp_N/Δp), Δp from (21): p_S − p_A for v ≥ 0, p_A − p_T for v < 0,
-    guarded from below by FF_DP_MIN so u stays finite as Δp → 0 (and when it reverses).
+    guarded from below by HYD.FF_DP_MIN so u stays finite as Δp → 0 (and when it reverses).
     """
     if v >= 0.0:
-        dp = row[P_SUPPLY] - p_a
+        dp = row[HYD.P_SUPPLY] - p_a
     else:
-        dp = p_a - row[P_TANK]
-    return row[AREA_A] * v / (row[K_VALVE] * math.sqrt(max(dp, row[FF_DP_MIN])))
+        dp = p_a - row[HYD.P_TANK]
+    return row[HYD.AREA_A] * v / (row[HYD.K_VALVE] * math.sqrt(max(dp, row[HYD.FF_DP_MIN])))
 
 
 def steady_motion(u: float, force: float, row: np.ndarray) -> tuple[float, float, float]:
@@ -392,8 +351,8 @@ def steady_motion(u: float, force: float, row: np.ndarray) -> tuple[float, float
     p_S − p_B = α² (p_A − p_T). ``steady_motion(0.0, F, row)`` gives the holding pressures
     (the limit of slow extension), e.g. initial pressures for a pose.
     """
-    a_a, a_b = row[AREA_A], row[AREA_B]
-    p_s, p_t, k = row[P_SUPPLY], row[P_TANK], row[K_VALVE]
+    a_a, a_b = row[HYD.AREA_A], row[HYD.AREA_B]
+    p_s, p_t, k = row[HYD.P_SUPPLY], row[HYD.P_TANK], row[HYD.K_VALVE]
     al2 = (a_b / a_a) ** 2
     uc = min(max(u, -1.0), 1.0)
     if uc >= 0.0:
@@ -409,9 +368,9 @@ def steady_motion(u: float, force: float, row: np.ndarray) -> tuple[float, float
 
 def oil_stiffness(x: float, row: np.ndarray) -> float:
     """Locked-valve oil spring β (A_A²/V_A + A_B²/V_B) at piston position x, N/m."""
-    v_a = row[VOL_A0] + row[AREA_A] * x
-    v_b = row[VOL_B0] + row[AREA_B] * (row[STROKE] - x)
-    return row[BETA] * (row[AREA_A] ** 2 / v_a + row[AREA_B] ** 2 / v_b)
+    v_a = row[HYD.VOL_A0] + row[HYD.AREA_A] * x
+    v_b = row[HYD.VOL_B0] + row[HYD.AREA_B] * (row[HYD.STROKE] - x)
+    return row[HYD.BETA] * (row[HYD.AREA_A] ** 2 / v_a + row[HYD.AREA_B] ** 2 / v_b)
 
 
 def eigenvalue_bounds(row: np.ndarray, mass: float) -> dict[str, float]:
@@ -420,19 +379,24 @@ def eigenvalue_bounds(row: np.ndarray, mass: float) -> dict[str, float]:
     ``mass`` is the smallest mass reflected to the cylinder; multiply by dt_phys for the
     explicit-stability margin (the project keeps every product below 2).
     """
-    beta, v_min = row[BETA], min(row[VOL_A0], row[VOL_B0])
-    omega2, two_zw = row[SPOOL_W2], row[SPOOL_2ZW]
+    beta, v_min = row[HYD.BETA], min(row[HYD.VOL_A0], row[HYD.VOL_B0])
+    omega2, two_zw = row[HYD.SPOOL_W2], row[HYD.SPOOL_2ZW]
     zeta = two_zw / (2.0 * math.sqrt(omega2))
     spool = math.sqrt(omega2) * (zeta + math.sqrt(max(zeta * zeta - 1.0, 0.0)))
-    slope = row[K_VALVE] / math.sqrt(math.sqrt(row[P_LAMINAR2]))
-    chamber = beta / v_min * (slope + max(row[G_RELIEF], row[G_CAV]) + 2.0 * row[LEAK])
-    k_oil = beta * (row[AREA_A] ** 2 / row[VOL_A0] + row[AREA_B] ** 2 / row[VOL_B0])
-    c_fric = (row[F_COULOMB] + row[F_STRIBECK]) / math.sqrt(row[V_SMOOTH2]) + row[VISCOUS]
+    slope = row[HYD.K_VALVE] / math.sqrt(math.sqrt(row[HYD.P_LAMINAR2]))
+    relief = max(row[HYD.G_RELIEF], row[HYD.G_CAV])
+    chamber = beta / v_min * (slope + relief + 2.0 * row[HYD.LEAK])
+    k_oil = beta * (row[HYD.AREA_A] ** 2 / row[HYD.VOL_A0]
+                    + row[HYD.AREA_B] ** 2 / row[HYD.VOL_B0])  # fmt: skip
+    c_fric = ((row[HYD.F_COULOMB] + row[HYD.F_STRIBECK]) / math.sqrt(row[HYD.V_SMOOTH2])
+              + row[HYD.VISCOUS])  # fmt: skip
     bounds = {
         "spool": spool,
         "chamber": chamber,
         "oil_spring": math.sqrt(k_oil / mass),
-        "end_stop": max(math.sqrt((row[K_STOP] + k_oil) / mass), (row[C_STOP] + c_fric) / mass),
+        "end_stop": max(
+            math.sqrt((row[HYD.K_STOP] + k_oil) / mass), (row[HYD.C_STOP] + c_fric) / mass
+        ),
         "friction": c_fric / mass,
     }
     return {name: float(value) for name, value in bounds.items()}

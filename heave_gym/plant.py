@@ -12,7 +12,7 @@ import numpy as np
 from heave_gym import core
 from heave_gym.config import Config, steps_per
 from heave_gym.dynamics import Manipulator
-from heave_gym.hydraulics import AREA_A, AREA_B, P_SUPPLY, P_TANK, pack_hydraulics
+from heave_gym.hydraulics import HYD, pack_hydraulics
 
 __all__ = ["Plant", "holding_pressures"]
 
@@ -25,8 +25,8 @@ def holding_pressures(force: np.ndarray, hyd: np.ndarray) -> tuple[np.ndarray, n
     both metering edges at the same speed): the pressures the circuit settles to at rest.
     With α = A_B/A_A: p_A = (F/A_A + α p_T + α³ p_S)/(1 + α³), p_B = p_T + α² (p_S − p_A).
     """
-    a_a, a_b = hyd[:, AREA_A], hyd[:, AREA_B]
-    p_s, p_t = hyd[:, P_SUPPLY], hyd[:, P_TANK]
+    a_a, a_b = hyd[:, HYD.AREA_A], hyd[:, HYD.AREA_B]
+    p_s, p_t = hyd[:, HYD.P_SUPPLY], hyd[:, HYD.P_TANK]
     alpha = a_b / a_a
     p_a = (force / a_a + alpha * p_t + alpha**3 * p_s) / (1.0 + alpha**3)
     p_b = p_t + alpha**2 * (p_s - p_a)
@@ -93,9 +93,9 @@ class Plant:
         c = np.diag(self.manipulator.cylinder_jacobian(q))
         p_a, p_b = holding_pressures(tau / c, self.hyd[env])
         row = np.zeros(core.NX)
-        row[core.IQ : core.IQ + 3] = q
-        row[core.IPA : core.IPA + 3] = p_a
-        row[core.IPB : core.IPB + 3] = p_b
+        row[core.X.Q : core.X.Q + 3] = q
+        row[core.X.PA : core.X.PA + 3] = p_a
+        row[core.X.PB : core.X.PB + 3] = p_b
         return row
 
     def reset(self, q: np.ndarray, env: int | None = None) -> None:
@@ -122,21 +122,21 @@ class Plant:
 
     def joint_positions(self) -> np.ndarray:
         """q (N, 3): q1, q2 in rad, q3 in m."""
-        return self._x[:, core.IQ : core.IQ + 3].copy()
+        return self._x[:, core.X.Q : core.X.Q + 3].copy()
 
     def joint_velocities(self) -> np.ndarray:
         """q̇ (N, 3): rad/s, rad/s, m/s."""
-        return self._x[:, core.IQD : core.IQD + 3].copy()
+        return self._x[:, core.X.QD : core.X.QD + 3].copy()
 
     def cylinder_pressures(self) -> np.ndarray:
         """(N, 3, 2) chamber pressures [p_A, p_B] per cylinder, Pa."""
         return np.stack(
-            [self._x[:, core.IPA : core.IPA + 3], self._x[:, core.IPB : core.IPB + 3]], axis=-1
+            [self._x[:, core.X.PA : core.X.PA + 3], self._x[:, core.X.PB : core.X.PB + 3]], axis=-1
         )
 
     def spool_positions(self) -> np.ndarray:
         """(N, 3) normalised valve spool positions."""
-        return self._x[:, core.IS : core.IS + 3].copy()
+        return self._x[:, core.X.S : core.X.S + 3].copy()
 
     def piston_positions(self) -> np.ndarray:
         """(N, 3) piston positions x ∈ [0, stroke], m."""

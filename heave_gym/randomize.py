@@ -14,9 +14,9 @@ from typing import NamedTuple
 import numpy as np
 
 from heave_gym.config import Config, ConfigError
-from heave_gym.hydraulics import BETA, F_COULOMB, F_STRIBECK, K_VALVE, VISCOUS
-from heave_gym.kinematics import MECH_M_PAYLOAD
-from heave_gym.sensors import S_MRU, S_POT, S_PRESSURE
+from heave_gym.hydraulics import HYD
+from heave_gym.kinematics import MECH
+from heave_gym.sensors import S
 
 __all__ = ["Draw", "apply_draw", "check_ranges", "draw"]
 
@@ -61,9 +61,9 @@ def apply_draw(
     """Copies of one environment's nominal rows — mech (MECH_SIZE,), hyd (3, N_HYD),
     sp (N_SP,) — with the draw applied."""
     mech, hyd, sp = mech.copy(), hyd.copy(), sp.copy()
-    mech[MECH_M_PAYLOAD] = d.payload
-    hyd[:, [F_COULOMB, F_STRIBECK, VISCOUS]] *= d.friction_scale
-    hyd[:, BETA] *= d.bulk_modulus_scale
-    hyd[:, K_VALVE] *= d.valve_gain_scale
-    sp[[S_POT, S_PRESSURE, S_MRU, S_MRU + 1, S_MRU + 2, S_MRU + 3]] *= d.sensor_noise_scale
+    mech[MECH.M_PAYLOAD] = d.payload
+    hyd[:, [HYD.F_COULOMB, HYD.F_STRIBECK, HYD.VISCOUS]] *= d.friction_scale
+    hyd[:, HYD.BETA] *= d.bulk_modulus_scale
+    hyd[:, HYD.K_VALVE] *= d.valve_gain_scale
+    sp[[S.POT, S.PRESSURE, S.MRU, S.MRU + 1, S.MRU + 2, S.MRU + 3]] *= d.sensor_noise_scale
     return mech, hyd, sp

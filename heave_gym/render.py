@@ -42,28 +42,7 @@ from matplotlib.patches import Polygon
 from matplotlib.ticker import MultipleLocator
 
 from heave_gym.config import Config
-from heave_gym.kinematics import (
-    MECH_C_OUTER,
-    MECH_C_TELE,
-    MECH_CYL1_COS,
-    MECH_CYL1_SIN,
-    MECH_CYL1_X,
-    MECH_CYL1_Y,
-    MECH_CYL2_COS,
-    MECH_CYL2_SIN,
-    MECH_CYL2_X,
-    MECH_CYL2_Y,
-    MECH_CYL3_L0,
-    MECH_E,
-    MECH_L1,
-    MECH_L2,
-    MECH_L_CLOSED,
-    MECH_Q_MAX,
-    MECH_Q_MIN,
-    MECH_R1,
-    MECH_R2,
-    pack_mechanics,
-)
+from heave_gym.kinematics import MECH, pack_mechanics
 
 __all__ = ["CYL3_OFFSET", "Renderer", "cylinder_points"]
 
@@ -98,35 +77,35 @@ def _pose_points(q: np.ndarray, mech: np.ndarray) -> np.ndarray:
     """
     q = np.asarray(q, dtype=np.float64)
     q1, q2, q3 = q[..., 0], q[..., 1], q[..., 2]
-    l1, l2 = mech[MECH_L1], mech[MECH_L2]
+    l1, l2 = mech[MECH.L1], mech[MECH.L2]
     c1, s1 = _rot(q1)
     cu, su = _rot(q1 - q2)
-    d1 = math.atan2(mech[MECH_CYL1_SIN], mech[MECH_CYL1_COS])
-    d2 = math.atan2(mech[MECH_CYL2_SIN], mech[MECH_CYL2_COS])
+    d1 = math.atan2(mech[MECH.CYL1_SIN], mech[MECH.CYL1_COS])
+    d2 = math.atan2(mech[MECH.CYL2_SIN], mech[MECH.CYL2_COS])
     reach = l2 + q3
-    tube = min(2.0 * mech[MECH_C_OUTER], l2)
-    ext = min(max(2.0 * (l2 - mech[MECH_C_TELE]), 0.0), l2)
-    p2x, p2y = mech[MECH_CYL2_X], mech[MECH_CYL2_Y]
-    l3_back = l2 - mech[MECH_CYL3_L0]
+    tube = min(2.0 * mech[MECH.C_OUTER], l2)
+    ext = min(max(2.0 * (l2 - mech[MECH.C_TELE]), 0.0), l2)
+    p2x, p2y = mech[MECH.CYL2_X], mech[MECH.CYL2_Y]
+    l3_back = l2 - mech[MECH.CYL3_L0]
     off = CYL3_OFFSET
     kx, ky = l1 * c1, l1 * s1
     zero = np.zeros_like(q1)
     a1x, a1y = _rot(q1 + d1)
     a2x, a2y = _rot(q1 - q2 + d2)
-    r1cos = mech[MECH_R1] * math.cos(d1)
+    r1cos = mech[MECH.R1] * math.cos(d1)
     xs = [
         zero,  # A
         kx,  # K
         kx + tube * cu,
         kx + (reach - ext) * cu,
         kx + reach * cu,  # tool
-        zero + mech[MECH_CYL1_X],
-        mech[MECH_R1] * a1x,
+        zero + mech[MECH.CYL1_X],
+        mech[MECH.R1] * a1x,
         kx + c1 * p2x - s1 * p2y,
-        kx + mech[MECH_R2] * a2x,
+        kx + mech[MECH.R2] * a2x,
         kx + l3_back * cu - off * su,
         kx + reach * cu - off * su,
-        zero + mech[MECH_CYL1_X],  # foot of P1 on the plate line
+        zero + mech[MECH.CYL1_X],  # foot of P1 on the plate line
         r1cos * c1,  # foot of cylinder 1's boom lug
         kx + c1 * p2x,  # foot of P2
         kx + l3_back * cu,
@@ -138,10 +117,10 @@ def _pose_points(q: np.ndarray, mech: np.ndarray) -> np.ndarray:
         ky + tube * su,
         ky + (reach - ext) * su,
         ky + reach * su,
-        zero + mech[MECH_CYL1_Y],
-        mech[MECH_R1] * a1y,
+        zero + mech[MECH.CYL1_Y],
+        mech[MECH.R1] * a1y,
         ky + s1 * p2x + c1 * p2y,
-        ky + mech[MECH_R2] * a2y,
+        ky + mech[MECH.R2] * a2y,
         ky + l3_back * su + off * cu,
         ky + reach * su + off * cu,
         zero,
@@ -252,10 +231,10 @@ class Renderer:
     def _layout_platform(self) -> None:
         """Plate, legs, floor and sea level in the plate frame (origin the pitch centre)."""
         mech = self._mech
-        e = mech[MECH_E]
+        e = mech[MECH.E]
         self._b_in_plate = np.array([-e, 0.0])  # {b}'s origin A in the plate frame
-        reach = mech[MECH_L1] + mech[MECH_L2]
-        half = 1.2 * max(e, abs(mech[MECH_CYL1_X] - e), 0.1 * reach)
+        reach = mech[MECH.L1] + mech[MECH.L2]
+        half = 1.2 * max(e, abs(mech[MECH.CYL1_X] - e), 0.1 * reach)
         thick = 0.025 * reach
         self._plate = np.array([[-half, 0.0], [half, 0.0], [half, -thick], [-half, -thick]])
         self._floor = -thick - 3.0 * self._heave_max
@@ -270,7 +249,7 @@ class Renderer:
         platform envelope, plus the floor, with a 4 % margin."""
         mech = self._mech
         grids = [
-            np.linspace(mech[MECH_Q_MIN + i], mech[MECH_Q_MAX + i], n)
+            np.linspace(mech[MECH.Q_MIN + i], mech[MECH.Q_MAX + i], n)
             for i, n in enumerate((25, 25, 3))
         ]
         q = np.stack(np.meshgrid(*grids, indexing="ij"), axis=-1).reshape(-1, 3)
@@ -454,7 +433,7 @@ class Renderer:
         ends = pts[_CYL : _CYL + 6].reshape(3, 2, 2)
         base, rod = ends[:, 0], ends[:, 1]
         length = np.linalg.norm(rod - base, axis=1)
-        closed = self._mech[MECH_L_CLOSED : MECH_L_CLOSED + 3]
+        closed = self._mech[MECH.L_CLOSED : MECH.L_CLOSED + 3]
         barrel = np.minimum(_BARREL_FRACTION * closed, length)
         direction = (rod - base) / np.maximum(length, 1e-12)[:, None]
         self._rods.set_data(*_segments(base, rod))

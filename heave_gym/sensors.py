@@ -15,32 +15,11 @@ standard-normal draws per tick from the environment's own seeded ``numpy.random.
 ``rng.standard_normal((n_ticks, N_NOISE))``; clean mode ignores them, so the stream stays
 aligned when the option changes.
 
-Measurement vector ``y`` (length N_Y):
-
-| index          | quantity                              | unit  |
-|----------------|---------------------------------------|-------|
-| Y_Q + 0, 1, 2  | q1, q2 (encoders), q3 (potentiometer) | rad, rad, m |
-| Y_QD + 0, 1, 2 | velocity estimates of q1, q2, q3      | rad/s, rad/s, m/s |
-| Y_PA + 0, 1, 2 | piston-side pressures p_A of cyl. 1-3 | Pa    |
-| Y_PB + 0, 1, 2 | rod-side pressures p_B of cyl. 1-3    | Pa    |
-| Y_H, Y_HD      | MRU heave h, heave rate ḣ             | m, m/s |
-| Y_PHI, Y_PHID  | MRU pitch φ, pitch rate φ̇            | rad, rad/s |
-
-Noise draws ``z`` (length N_NOISE): Z_POT potentiometer; Z_PA + i, Z_PB + i pressures;
-Z_MRU + 0..3 for h, ḣ, φ, φ̇.
-
-Sensor state ``ss`` (from :func:`init_sensor_state`, updated in place):
-
-| index              | content                                                  |
-|--------------------|----------------------------------------------------------|
-| SS_PREV + 0, 1, 2  | previous measured q (for the difference)                 |
-| SS_VEL + 0, 1, 2   | filtered velocity estimates                              |
-| SS_HEAD            | ring-buffer slot written next (stored as a float)        |
-| SS_RING + 4 k + j  | ring slot k = 0..latency, j: h, ḣ, φ, φ̇ as sampled       |
-
-Packed parameters ``sp`` (from :func:`pack_sensors`): S_CLEAN (1.0 or 0.0), S_ENC + 0, 1 encoder
-resolutions (rad), S_POT (m), S_PRESSURE (Pa), S_MRU + 0..3 noise std of h, ḣ, φ, φ̇, S_LATENCY
-(ticks), S_ALPHA + 0..2 filter poles a, S_INV_DT (1/dt_ctrl).
+Packed rows (tables in docs/design.md, "Packed rows"): the measurement ``y``
+(:data:`MEASUREMENT`), the noise draws ``z`` (:data:`NOISE`), the sensor state ``ss``
+(:data:`SENSOR_STATE`, from :func:`init_sensor_state`, updated in place; the MRU's ring buffer
+follows the declared fields) and the parameters ``sp`` (:data:`SENSORS`, from
+:func:`pack_sensors`).
 """
 
 from __future__ import annotations
@@ -57,36 +36,21 @@ from numba.np.random.distributions import random_standard_normal
 
 from heave_gym._jit import kernel, tick
 from heave_gym.config import Config, ConfigError
+from heave_gym.layout import Layout, field
 
 __all__ = [
+    "MEASUREMENT",
+    "NOISE",
     "N_NOISE",
     "N_SP",
     "N_Y",
-    "SS_HEAD",
-    "SS_PREV",
-    "SS_RING",
-    "SS_VEL",
-    "S_ALPHA",
-    "S_CLEAN",
-    "S_ENC",
-    "S_INV_DT",
-    "S_LATENCY",
-    "S_MRU",
-    "S_POT",
-    "S_PRESSURE",
-    "Y_H",
-    "Y_HD",
-    "Y_PA",
-    "Y_PB",
-    "Y_PHI",
-    "Y_PHID",
-    "Y_Q",
-    "Y_QD",
-    "Z_MRU",
-    "Z_PA",
-    "Z_PB",
-    "Z_POT",
+    "SENSORS",
+    "SENSOR_STATE",
+    "SS",
     "BitGenerator",
+    "S",
+    "Y",
+    "Z",
     "bit_generator",
     "draw_noise",
     "init_sensor_state",
@@ -95,21 +59,66 @@ __all__ = [
     "rng_pointers",
 ]
 
-Y_Q, Y_QD, Y_PA, Y_PB = 0, 3, 6, 9
-Y_H, Y_HD, Y_PHI, Y_PHID = 12, 13, 14, 15
-N_Y = 16
+MEASUREMENT = Layout("y", "Y", "Measurement (what the controller sees)", [
+    field("Q", "rad, rad, m", "q1, q2 (encoders), q3 (potentiometer)", size=3, label="q"),
+    field("QD", "rad/s, rad/s, m/s", "velocity estimates of q1, q2, q3", size=3, label="qd"),
+    field("PA", "Pa", "piston-side pressures p_A of cylinders 1-3", size=3, label="pA"),
+    field("PB", "Pa", "rod-side pressures p_B of cylinders 1-3", size=3, label="pB"),
+    field("H", "m", "MRU heave h", label="h"),
+    field("HD", "m/s", "MRU heave rate ḣ", label="hd"),
+    field("PHI", "rad", "MRU pitch φ", label="phi"),
+    field("PHID", "rad/s", "MRU pitch rate φ̇", label="phid"),
+])  # fmt: skip
+Y = MEASUREMENT.index
+N_Y = MEASUREMENT.size
 
-Z_POT, Z_PA, Z_PB, Z_MRU = 0, 1, 4, 7
-N_NOISE = 11
+NOISE = Layout("z", "Z", "Standard-normal noise draws of one tick", [
+    field("POT", "1", "potentiometer"),
+    field("PA", "1", "piston-side pressure transducers", size=3),
+    field("PB", "1", "rod-side pressure transducers", size=3),
+    field("MRU", "1", "MRU h, ḣ, φ, φ̇", size=4),
+])  # fmt: skip
+Z = NOISE.index
+N_NOISE = NOISE.size
 
-S_CLEAN, S_ENC, S_POT, S_PRESSURE, S_MRU, S_LATENCY, S_ALPHA, S_INV_DT = 0, 1, 3, 4, 5, 9, 10, 13
-N_SP = 14
+SENSOR_STATE = Layout("ss", "SS", "Sensor state", [
+    field("PREV", "rad, rad, m", "previous measured q (for the difference)", size=3),
+    field("VEL", "rad/s, rad/s, m/s", "filtered velocity estimates", size=3),
+    field("HEAD", "1", "ring-buffer slot written next (stored as a float)"),
+    field("RING", "m, m/s, rad, rad/s", "ring slot 0: h, ḣ, φ, φ̇ as sampled", size=4),
+], tail="Slots k = 1..latency follow at RING + 4 k.")  # fmt: skip
+SS = SENSOR_STATE.index
 
-SS_PREV, SS_VEL, SS_HEAD, SS_RING = 0, 3, 6, 7
+_S = "sensors."
+
+
+def _mru_noise(c: Config) -> tuple[float, float, float, float]:
+    s = c.sensors
+    return s.mru_heave_noise, s.mru_heave_rate_noise, s.mru_pitch_noise, s.mru_pitch_rate_noise
+
+
+SENSORS = Layout("sp", "S", "Sensor parameters", [
+    field("CLEAN", "1", "1: exact values, true velocities, no latency", _S + "clean",
+          value=lambda c: 1.0 if c.sensors.clean else 0.0),
+    field("ENC", "rad", "encoder resolutions of joints 1, 2", _S + "encoder_resolution", size=2),
+    field("POT", "m", "potentiometer noise std", _S + "potentiometer_noise"),
+    field("PRESSURE", "Pa", "pressure transducer noise std", _S + "pressure_noise"),
+    field("MRU", "m, m/s, rad, rad/s", "MRU noise std of h, ḣ, φ, φ̇", _S + "mru_heave_noise",
+          _S + "mru_heave_rate_noise", _S + "mru_pitch_noise", _S + "mru_pitch_rate_noise",
+          size=4, value=_mru_noise),
+    field("LATENCY", "ticks", "MRU latency", _S + "mru_latency"),
+    field("ALPHA", "1", "velocity filter poles a = exp(−2π f_c dt_ctrl)", _S + "velocity_cutoff",
+          "sim.dt_ctrl", size=3, value=lambda c: np.exp(
+              -2.0 * math.pi * np.asarray(c.sensors.velocity_cutoff, dtype=np.float64)
+              * c.sim.dt_ctrl)),
+    field("INV_DT", "1/s", "1/dt_ctrl", "sim.dt_ctrl", value=lambda c: 1.0 / c.sim.dt_ctrl),
+])  # fmt: skip
+S = SENSORS.index
+N_SP = SENSORS.size
 
 
 def pack_sensors(config: Config) -> np.ndarray:
-    """Packed sensor parameters (N_SP,) from ``config.sensors`` and ``config.sim.dt_ctrl``."""
+    """Packed sensor parameters (N_SP,), :data:`SENSORS`, from a root Config."""
     sens, dt = config.sensors, config.sim.dt_ctrl
     cutoff = np.asarray(sens.velocity_cutoff, dtype=np.float64)
     if np.any(cutoff >= 0.5 / dt):
@@ -117,21 +126,7 @@ def pack_sensors(config: Config) -> np.ndarray:
             f"sensors.velocity_cutoff: {list(cutoff)} Hz must stay below the controller's "
             f"Nyquist frequency {0.5 / dt!r} Hz (sim.dt_ctrl = {dt!r} s)"
         )
-    sp = np.zeros(N_SP)
-    sp[S_CLEAN] = 1.0 if sens.clean else 0.0
-    sp[S_ENC : S_ENC + 2] = sens.encoder_resolution
-    sp[S_POT] = sens.potentiometer_noise
-    sp[S_PRESSURE] = sens.pressure_noise
-    sp[S_MRU : S_MRU + 4] = (
-        sens.mru_heave_noise,
-        sens.mru_heave_rate_noise,
-        sens.mru_pitch_noise,
-        sens.mru_pitch_rate_noise,
-    )
-    sp[S_LATENCY] = sens.mru_latency
-    sp[S_ALPHA : S_ALPHA + 3] = np.exp(-2.0 * math.pi * cutoff * dt)
-    sp[S_INV_DT] = 1.0 / dt
-    return sp
+    return SENSORS.pack(config)
 
 
 @kernel
@@ -148,13 +143,13 @@ def init_sensor_state(
 
     ``base0`` = (h, ḣ, ḧ, φ, φ̇, φ̈) as everywhere in the project.
     """
-    slots = int(sp[S_LATENCY]) + 1
-    ss = np.zeros(SS_RING + 4 * slots)
-    ss[SS_PREV] = _quantise(q0[0], sp[S_ENC])
-    ss[SS_PREV + 1] = _quantise(q0[1], sp[S_ENC + 1])
-    ss[SS_PREV + 2] = q0[2]
-    ss[SS_VEL : SS_VEL + 3] = qd0
-    ss[SS_RING:] = np.tile([base0[0], base0[1], base0[3], base0[4]], slots)
+    slots = int(sp[S.LATENCY]) + 1
+    ss = np.zeros(SS.RING + 4 * slots)  # PREV, VEL, HEAD, then the ring's slots
+    ss[SS.PREV] = _quantise(q0[0], sp[S.ENC])
+    ss[SS.PREV + 1] = _quantise(q0[1], sp[S.ENC + 1])
+    ss[SS.PREV + 2] = q0[2]
+    ss[SS.VEL : SS.VEL + 3] = qd0
+    ss[SS.RING :] = np.tile([base0[0], base0[1], base0[3], base0[4]], slots)
     return ss
 
 
@@ -164,28 +159,28 @@ def _measure_clean(
 ) -> None:
     """Exact values, true velocities, no latency."""
     for i in range(3):
-        y[Y_Q + i] = q[i]
-        y[Y_QD + i] = qd[i]
-        y[Y_PA + i] = p_a[i]
-        y[Y_PB + i] = p_b[i]
-    y[Y_H], y[Y_HD], y[Y_PHI], y[Y_PHID] = base[0], base[1], base[3], base[4]
+        y[Y.Q + i] = q[i]
+        y[Y.QD + i] = qd[i]
+        y[Y.PA + i] = p_a[i]
+        y[Y.PB + i] = p_b[i]
+    y[Y.H], y[Y.HD], y[Y.PHI], y[Y.PHID] = base[0], base[1], base[3], base[4]
 
 
 @kernel
 def _mru(base: np.ndarray, z: np.ndarray, sp: np.ndarray, ss: np.ndarray, y: np.ndarray) -> None:
     """Write the noisy MRU sample into the ring and read the one ``latency`` ticks old."""
-    head = int(ss[SS_HEAD])
-    w = SS_RING + 4 * head
-    ss[w] = base[0] + sp[S_MRU] * z[Z_MRU]
-    ss[w + 1] = base[1] + sp[S_MRU + 1] * z[Z_MRU + 1]
-    ss[w + 2] = base[3] + sp[S_MRU + 2] * z[Z_MRU + 2]
-    ss[w + 3] = base[4] + sp[S_MRU + 3] * z[Z_MRU + 3]
+    head = int(ss[SS.HEAD])
+    w = SS.RING + 4 * head
+    ss[w] = base[0] + sp[S.MRU] * z[Z.MRU]
+    ss[w + 1] = base[1] + sp[S.MRU + 1] * z[Z.MRU + 1]
+    ss[w + 2] = base[3] + sp[S.MRU + 2] * z[Z.MRU + 2]
+    ss[w + 3] = base[4] + sp[S.MRU + 3] * z[Z.MRU + 3]
     head += 1
-    if head > int(sp[S_LATENCY]):
+    if head > int(sp[S.LATENCY]):
         head = 0
-    r = SS_RING + 4 * head  # the oldest slot, overwritten next tick
-    y[Y_H], y[Y_HD], y[Y_PHI], y[Y_PHID] = ss[r], ss[r + 1], ss[r + 2], ss[r + 3]
-    ss[SS_HEAD] = head
+    r = SS.RING + 4 * head  # the oldest slot, overwritten next tick
+    y[Y.H], y[Y.HD], y[Y.PHI], y[Y.PHID] = ss[r], ss[r + 1], ss[r + 2], ss[r + 3]
+    ss[SS.HEAD] = head
 
 
 @tick
@@ -205,20 +200,20 @@ def measure(
     q, qd: true joint positions and velocities (3,); p_a, p_b: true chamber pressures (3,);
     base: true (h, ḣ, ḧ, φ, φ̇, φ̈); z: N_NOISE standard-normal draws for this tick.
     """
-    if sp[S_CLEAN] != 0.0:
+    if sp[S.CLEAN] != 0.0:
         _measure_clean(q, qd, p_a, p_b, base, y)
         return
-    y[Y_Q] = _quantise(q[0], sp[S_ENC])
-    y[Y_Q + 1] = _quantise(q[1], sp[S_ENC + 1])
-    y[Y_Q + 2] = q[2] + sp[S_POT] * z[Z_POT]
+    y[Y.Q] = _quantise(q[0], sp[S.ENC])
+    y[Y.Q + 1] = _quantise(q[1], sp[S.ENC + 1])
+    y[Y.Q + 2] = q[2] + sp[S.POT] * z[Z.POT]
     for i in range(3):
-        a = sp[S_ALPHA + i]
-        raw = (y[Y_Q + i] - ss[SS_PREV + i]) * sp[S_INV_DT]
-        ss[SS_VEL + i] = a * ss[SS_VEL + i] + (1.0 - a) * raw
-        ss[SS_PREV + i] = y[Y_Q + i]
-        y[Y_QD + i] = ss[SS_VEL + i]
-        y[Y_PA + i] = p_a[i] + sp[S_PRESSURE] * z[Z_PA + i]
-        y[Y_PB + i] = p_b[i] + sp[S_PRESSURE] * z[Z_PB + i]
+        a = sp[S.ALPHA + i]
+        raw = (y[Y.Q + i] - ss[SS.PREV + i]) * sp[S.INV_DT]
+        ss[SS.VEL + i] = a * ss[SS.VEL + i] + (1.0 - a) * raw
+        ss[SS.PREV + i] = y[Y.Q + i]
+        y[Y.QD + i] = ss[SS.VEL + i]
+        y[Y.PA + i] = p_a[i] + sp[S.PRESSURE] * z[Z.PA + i]
+        y[Y.PB + i] = p_b[i] + sp[S.PRESSURE] * z[Z.PB + i]
     _mru(base, z, sp, ss, y)
 
 

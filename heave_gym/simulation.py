@@ -23,17 +23,10 @@ from heave_gym.controller import (
     init_controller_state,
     pack_controller,
 )
-from heave_gym.kinematics import MECH_E
+from heave_gym.kinematics import MECH
 from heave_gym.plant import Plant
 from heave_gym.randomize import Draw, apply_draw, draw
-from heave_gym.sensors import (
-    N_Y,
-    S_LATENCY,
-    SS_RING,
-    init_sensor_state,
-    pack_sensors,
-    rng_pointers,
-)
+from heave_gym.sensors import N_Y, SS, S, init_sensor_state, pack_sensors, rng_pointers
 from heave_gym.waves import BaseMotion, make_base_motion, make_stream
 
 __all__ = ["Simulation", "episode_rngs", "start_episode"]
@@ -84,8 +77,8 @@ class Simulation:
         self.sp = self._rows(sp, self.sp_nominal, "sp")
         self.base_sp = self.sp.copy()
         self.cp = self._rows(cp, pack_controller(config), "cp")
-        slots = int(self.sp[:, S_LATENCY].max()) + 1
-        self.ss = np.zeros((n, SS_RING + 4 * slots))
+        slots = int(self.sp[:, S.LATENCY].max()) + 1
+        self.ss = np.zeros((n, SS.RING + 4 * slots))
         self.cs = np.zeros((n, N_CS))
         self.y = np.zeros((n, N_Y))
         self.res = np.zeros((n, N_RES))
@@ -143,8 +136,9 @@ class Simulation:
         base0 = motion(0.0)
         self.plant.reset(q0, env)
         xb, yb = self.plant.manipulator.tool_position(q0)
-        target = global_tool_position(xb, yb, base0[0], base0[3], self.mech_c[env, MECH_E])
-        cs = init_controller_state(np.array(target), self.plant.state[env, core.IPA : core.IPA + 3])
+        target = global_tool_position(xb, yb, base0[0], base0[3], self.mech_c[env, MECH.E])
+        p_a = self.plant.state[env, core.X.PA : core.X.PA + 3]
+        cs = init_controller_state(np.array(target), p_a)
         self.cs[env] = cs
         ss = init_sensor_state(self.sp[env], q0, np.zeros(3), base0)
         self.ss[env] = 0.0

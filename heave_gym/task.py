@@ -18,28 +18,52 @@ from heave_gym import controller as ctl
 from heave_gym import core
 from heave_gym._jit import entry, kernel
 from heave_gym.config import Config, ConfigError
+from heave_gym.layout import Layout, field
+from heave_gym.sensors import MEASUREMENT, N_Y
 
-__all__ = ["MODES", "OBS_CLIP", "StepOutput", "Task", "observation_names"]
+__all__ = ["MODES", "N_OBS", "OBS", "OBSERVATION", "OBS_CLIP", "REWARD", "RW", "StepOutput",
+           "Task", "observation_names"]  # fmt: skip
 
+_LEVEL = {"task_velocity": "TASK", "joint_velocity": "JOINT", "valve": "VALVE"}
 #: residual mode → (first index in the residual row, action size)
-MODES = {"task_velocity": (ctl.RES_TASK, 2), "joint_velocity": (ctl.RES_JOINT, 3),
-         "valve": (ctl.RES_VALVE, 3)}  # fmt: skip
-_LEVEL_FLAG = {"task_velocity": ctl.CP_TASK_ON, "joint_velocity": ctl.CP_JOINT_ON,
-               "valve": ctl.CP_VALVE_ON}  # fmt: skip
+MODES = {mode: (getattr(ctl.RES, name), ctl.RESIDUAL.field(name).size)
+         for mode, name in _LEVEL.items()}  # fmt: skip
 OBS_CLIP = 10.0  # the observation space is [-OBS_CLIP, OBS_CLIP]^n; values are clipped to it
 #: a step whose reward exceeds this in size ends as a numerical failure: the state is still
 #: finite but diverging (a tool error of kilometres), and float32 (SB3's buffers) ends at 3e38
 REWARD_LIMIT = 1.0e30
 
+OBSERVATION = Layout("obs", "OBS", "Observation, before the normalisation", [
+    *MEASUREMENT.fields,  # the sensor vector, in its order
+    field("XERR", "m", "x_ref − x̂ (controller)", size=2, label=("ex_hat", "ey_hat")),
+    field("XDREF", "m/s", "ẋ_ref (controller)", size=2, label=("xd_ref", "yd_ref")),
+    field("QDREF", "rad/s, rad/s, m/s", "q̇_ref (controller)", size=3, label="qd_ref"),
+    field("U", "1", "valve commands, clipped", size=3, label="u"),
+], tail="The previous action a_prev follows (its mode's size).")  # fmt: skip
+OBS = OBSERVATION.index
+N_OBS = OBSERVATION.size  # without the previous action
+
+_R = "env.reward."
+REWARD = Layout("rw", "RW", "Reward and episode parameters", [
+    field("INV_E2", "1/m²", "1/e_scale² of the tracking term", _R + "error_scale",
+          value=lambda c: 1.0 / c.env.reward.error_scale**2),
+    field("ACTION_W", "1", "action weight w_a", _R + "action_weight"),
+    field("MARGIN_W", "1", "joint-limit weight w_m", _R + "margin_weight"),
+    field("MARGIN_0", "1", "joint-limit margin m_0 below which the term acts",
+          _R + "margin_threshold"),
+    field("Q_MIN", "rad, rad, m", "joint limits y^L", "manipulator.q_min", size=3),
+    field("Q_MAX", "rad, rad, m", "joint limits y^U", "manipulator.q_max", size=3),
+    field("PENALTY", "1", "failure penalty", _R + "failure_penalty"),
+    field("MAX_STEPS", "steps", "agent steps of an episode", "sim.episode_duration",
+          "sim.dt_agent", value=lambda c: round(c.sim.episode_duration / float(c.sim.dt_agent))),
+    field("DT", "s", "agent step dt_agent", "sim.dt_agent"),
+])  # fmt: skip
+RW = REWARD.index
+
 
 def observation_names(n_action: int) -> list[str]:
     """Names of the observation entries (the env docstring's table, in order)."""
-    return [
-        "q1", "q2", "q3", "qd1", "qd2", "qd3", "pA1", "pA2", "pA3", "pB1", "pB2", "pB3",
-        "h", "hd", "phi", "phid", "ex_hat", "ey_hat", "xd_ref", "yd_ref",
-        "qd_ref1", "qd_ref2", "qd_ref3", "u1", "u2", "u3",
-        *(f"a_prev{i + 1}" for i in range(n_action)),
-    ]  # fmt: skip
+    return [*OBSERVATION.labels(), *(f"a_prev{i + 1}" for i in range(n_action))]
 
 
 class Task:
@@ -70,12 +94,7 @@ class Task:
         n_obs = len(observation_names(self.size))
         self.observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, (n_obs,), np.float32)
         self._norm = self._normalisation(n_obs)
-        r, man = config.env.reward, config.manipulator
-        dt = float(config.sim.dt_agent)
-        max_steps = round(config.sim.episode_duration / dt)
-        self._reward = np.array([1.0 / r.error_scale**2, r.action_weight, r.margin_weight,
-                                 r.margin_threshold, *man.q_min, *man.q_max,
-                                 r.failure_penalty, max_steps, dt])  # fmt: skip
+        self._reward = REWARD.pack(config)
 
     def _normalisation(self, n_obs: int) -> tuple[np.ndarray, np.ndarray]:
         """(offset, 1/scale) per observation entry: (raw − offset) / scale is O(1)."""
@@ -85,14 +104,16 @@ class Task:
         qd = np.asarray(man.qd_max)
         p_s = c.hydraulics.supply_pressure
         offset, scale = np.zeros(n_obs), np.ones(n_obs)
-        offset[0:3], scale[0:3] = 0.5 * (q_lo + q_hi), 0.5 * (q_hi - q_lo)
-        scale[3:6] = qd
-        offset[6:12], scale[6:12] = 0.5 * p_s, 0.5 * p_s
-        scale[12:16] = (plat.heave_max, plat.heave_rate_max, plat.pitch_max, plat.pitch_rate_max)
-        scale[16:18] = c.env.reward.error_scale
-        scale[18:20] = plat.heave_rate_max
-        scale[20:23] = qd
-        scale[23:] = 1.0  # valve commands and previous actions are already in [-1, 1]
+        o = OBS
+        offset[o.Q : o.Q + 3], scale[o.Q : o.Q + 3] = 0.5 * (q_lo + q_hi), 0.5 * (q_hi - q_lo)
+        scale[o.QD : o.QD + 3] = qd
+        offset[o.PA : o.PB + 3], scale[o.PA : o.PB + 3] = 0.5 * p_s, 0.5 * p_s
+        scale[o.H : o.PHID + 1] = (plat.heave_max, plat.heave_rate_max, plat.pitch_max,
+                                   plat.pitch_rate_max)  # fmt: skip
+        scale[o.XERR : o.XERR + 2] = c.env.reward.error_scale
+        scale[o.XDREF : o.XDREF + 2] = plat.heave_rate_max
+        scale[o.QDREF : o.QDREF + 3] = qd
+        scale[o.U :] = 1.0  # valve commands and previous actions are already in [-1, 1]
         return offset, 1.0 / scale
 
     # --- control ---------------------------------------------------------------------------
@@ -102,7 +123,7 @@ class Task:
         ``classical`` is False (pure RL)."""
         cp = cp.copy()
         if not self.classical:
-            cp[:, _LEVEL_FLAG[self.mode]] = 0.0
+            cp[:, getattr(ctl.CP, _LEVEL[self.mode] + "_ON")] = 0.0
         return cp
 
     def check_action(self, action: np.ndarray, n_envs: int | None) -> np.ndarray:
@@ -198,16 +219,16 @@ def _observe_row(
     obs: np.ndarray,
 ) -> None:
     """One observation row (table of :mod:`heave_gym.env`): normalised, finite, clipped."""
-    for i in range(16):  # q, q̇, p_A, p_B, MRU (h, ḣ, φ, φ̇): the sensor vector's order
-        raw[i] = y[i]
+    for i in range(N_Y):  # the observation starts with the sensor vector, in its order
+        raw[OBS.Q + i] = y[i]
     for i in range(2):
-        raw[16 + i] = cs[ctl.CS_XERR + i]
-        raw[18 + i] = cs[ctl.CS_XDREF + i]
+        raw[OBS.XERR + i] = cs[ctl.CS.XERR + i]
+        raw[OBS.XDREF + i] = cs[ctl.CS.XDREF + i]
     for i in range(3):
-        raw[20 + i] = cs[ctl.CS_QDREF + i]
-        raw[23 + i] = min(max(cs[ctl.CS_U + i], -1.0), 1.0)
+        raw[OBS.QDREF + i] = cs[ctl.CS.QDREF + i]
+        raw[OBS.U + i] = min(max(cs[ctl.CS.U + i], -1.0), 1.0)
     for i in range(prev.size):
-        raw[26 + i] = prev[i]
+        raw[N_OBS + i] = prev[i]
     for i in range(raw.size):
         v = (raw[i] - offset[i]) * inv_scale[i]
         if not np.isfinite(v):
@@ -225,31 +246,31 @@ def _observe(
     obs: np.ndarray,
 ) -> None:
     """Observation rows of N environments."""
-    raw = np.empty(26 + prev.shape[1])
+    raw = np.empty(N_OBS + prev.shape[1])
     for e in range(y.shape[0]):
         _observe_row(y[e], cs[e], prev[e], offset, inv_scale, raw, obs[e])
 
 
 @kernel
 def _reward_row(log: np.ndarray, a: np.ndarray, rw: np.ndarray) -> tuple[float, float, float]:
-    """Tracking, action and joint-limit terms of one environment's period; ``rw`` =
-    (1/e_scale², w_a, w_m, m_0, q_min[3], q_max[3], failure penalty, max steps, dt)."""
+    """Tracking, action and joint-limit terms of one environment's period; ``rw``:
+    :data:`REWARD`."""
     n_ticks = log.shape[0]
     acc = 0.0
     for k in range(n_ticks):
-        acc += log[k, core.LOG_E] ** 2 + log[k, core.LOG_E + 1] ** 2
-    tracking = -acc / n_ticks * rw[0]
+        acc += log[k, core.LOG.E] ** 2 + log[k, core.LOG.E + 1] ** 2
+    tracking = -acc / n_ticks * rw[RW.INV_E2]
     acc = 0.0
     for i in range(a.size):
         acc += a[i] ** 2
-    action = -rw[1] * acc / a.size
+    action = -rw[RW.ACTION_W] * acc / a.size
     acc = 0.0
     for i in range(3):
-        q = log[n_ticks - 1, core.LOG_Q + i]
-        lo, hi = rw[4 + i], rw[7 + i]
+        q = log[n_ticks - 1, core.LOG.Q + i]
+        lo, hi = rw[RW.Q_MIN + i], rw[RW.Q_MAX + i]
         margin = min(q - lo, hi - q) / (hi - lo)
-        acc += max(0.0, 1.0 - margin / rw[3]) ** 2
-    return tracking, action, -rw[2] * acc
+        acc += max(0.0, 1.0 - margin / rw[RW.MARGIN_0]) ** 2
+    return tracking, action, -rw[RW.MARGIN_W] * acc
 
 
 @entry
@@ -273,14 +294,14 @@ def _finish(
     truncated: np.ndarray,
 ) -> bool:
     """:meth:`Task.finish` for N environments."""
-    raw = np.empty(26 + prev.shape[1])
+    raw = np.empty(N_OBS + prev.shape[1])
     n_ticks = log.shape[1]
     all_ok = True
     for e in range(x.shape[0]):
         ok = core.finite(x[e])
         all_ok &= ok
         steps[e] += 1
-        time[e] = steps[e] * rw[12]
+        time[e] = steps[e] * rw[RW.DT]
         for i in range(a.shape[1]):
             prev[e, i] = a[e, i]
         if ok:
@@ -292,11 +313,11 @@ def _finish(
             terms[0, e], terms[1, e], terms[2, e] = tracking, action, margin
             reward[e] = tracking + action + margin
             _observe_row(y[e], cs[e], prev[e], offset, inv_scale, raw, obs[e])
-            tool_error[e, 0] = log[e, n_ticks - 1, core.LOG_E]
-            tool_error[e, 1] = log[e, n_ticks - 1, core.LOG_E + 1]
-            truncated[e] = steps[e] >= rw[11]
+            tool_error[e, 0] = log[e, n_ticks - 1, core.LOG.E]
+            tool_error[e, 1] = log[e, n_ticks - 1, core.LOG.E + 1]
+            truncated[e] = steps[e] >= rw[RW.MAX_STEPS]
         else:
             terms[0, e] = terms[1, e] = terms[2, e] = 0.0
-            reward[e] = -rw[10]
+            reward[e] = -rw[RW.PENALTY]
             truncated[e] = False
     return all_ok

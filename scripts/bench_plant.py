@@ -209,7 +209,7 @@ def ivp_states(
 def errors(plant: Plant, a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
     """Largest tool-point distance (m) and chamber-pressure difference (Pa)."""
     man = plant.manipulator
-    joints, pressures = slice(core.IQ, core.IQ + 3), slice(core.IPA, core.IPB + 3)
+    joints, pressures = slice(core.X.Q, core.X.Q + 3), slice(core.X.PA, core.X.PB + 3)
     tool = [
         man.tool_position(sa[joints]) - man.tool_position(sb[joints])
         for sa, sb in zip(a, b, strict=True)

@@ -23,7 +23,7 @@ from tqdm import tqdm
 
 from heave_gym import core, load_config
 from heave_gym.config import Config
-from heave_gym.controller import CS_TARGET
+from heave_gym.controller import CS
 from heave_gym.io import write_atomic
 from heave_gym.render import Renderer
 from heave_gym.simulation import Simulation, start_episode
@@ -46,13 +46,13 @@ def frames(
         t = float(sim.time[0])
         return renderer.frame(
             sim.plant.joint_positions()[0], sim.motions[0](t),
-            sim.cs[0, CS_TARGET : CS_TARGET + 2], np.array(errors).reshape(-1, 2), t,
+            sim.cs[0, CS.TARGET : CS.TARGET + 2], np.array(errors).reshape(-1, 2), t,
         )  # fmt: skip
 
     yield draw()
     for k in range(1, n_steps + 1):
         log = sim.run()
-        errors.append(log[0, -1, core.LOG_E : core.LOG_E + 2])
+        errors.append(log[0, -1, core.LOG.E : core.LOG.E + 2])
         if k % every == 0:
             yield draw()
 

@@ -47,9 +47,9 @@ from tqdm import tqdm
 
 import heave_gym
 from heave_gym import core
-from heave_gym.controller import CS_VREF, pack_controller
+from heave_gym.controller import CS, pack_controller
 from heave_gym.evaluation import Episode, rollout, split_seeds
-from heave_gym.hydraulics import AREA_A, K_VALVE, P_SUPPLY
+from heave_gym.hydraulics import HYD
 from heave_gym.io import write_json, write_text
 from heave_gym.plant import Plant
 from heave_gym.simulation import Simulation, start_episode
@@ -109,9 +109,9 @@ def piston_gain(
             continue
         x = sim.plant.state
         for i in range(len(runs)):
-            q, qd = x[i, core.IQ : core.IQ + 3], x[i, core.IQD : core.IQD + 3]
+            q, qd = x[i, core.X.Q : core.X.Q + 3], x[i, core.X.QD : core.X.QD + 3]
             v = np.diag(arm.cylinder_jacobian(q)) * qd
-            v_ref = sim.cs[i, CS_VREF : CS_VREF + 3]
+            v_ref = sim.cs[i, CS.VREF : CS.VREF + 3]
             num += v * v_ref
             den += v_ref * v_ref
     return num / den
@@ -129,7 +129,7 @@ def calibrate(config: heave_gym.Config, seeds: list[int], duration: float) -> tu
 def ff_slopes(config: heave_gym.Config) -> np.ndarray:
     """s_i = A_A / (K_v √(p_S/2)): valve opening per piston speed of (22), s/m."""
     hyd = Plant(config, 1).hyd[0]
-    return hyd[:, AREA_A] / (hyd[:, K_VALVE] * np.sqrt(0.5 * hyd[:, P_SUPPLY]))
+    return hyd[:, HYD.AREA_A] / (hyd[:, HYD.K_VALVE] * np.sqrt(0.5 * hyd[:, HYD.P_SUPPLY]))
 
 
 def overrides(c: dict[str, float], slopes: np.ndarray) -> dict[str, object]:

@@ -14,7 +14,7 @@ from scipy.integrate import solve_ivp
 
 from heave_gym import core, load_config
 from heave_gym.config import Config
-from heave_gym.core import IPA, IPB, IQ
+from heave_gym.core import X
 from heave_gym.plant import Plant
 from heave_gym.waves import BaseMotion, make_base_motion
 
@@ -80,10 +80,10 @@ def reference_states(
 def errors(plant: Plant, a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
     """Largest tool-point distance (m) and chamber-pressure difference (Pa) between runs."""
     man = plant.manipulator
-    tool = [man.tool_position(sa[IQ : IQ + 3]) - man.tool_position(sb[IQ : IQ + 3])
+    tool = [man.tool_position(sa[X.Q : X.Q + 3]) - man.tool_position(sb[X.Q : X.Q + 3])
             for sa, sb in zip(a, b, strict=True)]  # fmt: skip
     return float(np.max(np.linalg.norm(tool, axis=1))), float(
-        np.max(np.abs(a[:, IPA : IPB + 3] - b[:, IPA : IPB + 3]))
+        np.max(np.abs(a[:, X.PA : X.PB + 3] - b[:, X.PA : X.PB + 3]))
     )
 
 
@@ -123,7 +123,7 @@ def test_rk4_core_matches_a_stiff_reference_on_the_moderate_sea():
     fast = compiled_states(sc.plant, sc.x0, sc.table, sc.u)
     man = sc.plant.manipulator
     # the scenario is what it claims: it moves, inside the joint limits, clear of the stops
-    q = ref[:, IQ : IQ + 3]
+    q = ref[:, X.Q : X.Q + 3]
     assert np.all((q > man.q_min) & (q < man.q_max))
     piston = np.array([man.cylinder_lengths(qk) for qk in q]) - man.closed_lengths
     margin = min(piston.min(), np.min(man.strokes - piston))

@@ -40,8 +40,11 @@ print(digest.hexdigest())
 
 #: the edits, and the parameter overrides that give the unedited code the same numbers
 EDITS = {
-    "hydraulics.py": ("    level = row[F_COULOMB]\n", "    level = 1.25 * row[F_COULOMB]\n"),
-    "sensors.py": ("    if sp[S_CLEAN] != 0.0:\n", "    if sp[S_CLEAN] == 0.0:\n"),
+    "hydraulics.py": (
+        "    level = row[HYD.F_COULOMB]\n",
+        "    level = 1.25 * row[HYD.F_COULOMB]\n",
+    ),
+    "sensors.py": ("    if sp[S.CLEAN] != 0.0:\n", "    if sp[S.CLEAN] == 0.0:\n"),
 }
 
 

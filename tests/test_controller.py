@@ -100,7 +100,7 @@ def pinv_of(q: np.ndarray, winv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_weighted_pinv_is_a_right_inverse() -> None:
-    winv = ctl.pack_controller(CFG)[ctl.CP_WINV : ctl.CP_WINV + 3]
+    winv = ctl.pack_controller(CFG)[ctl.CP.WINV : ctl.CP.WINV + 3]
     for q in random_poses(50):
         jac, pinv = pinv_of(q, winv)
         np.testing.assert_allclose(jac @ pinv, np.eye(2), atol=1e-12)
@@ -109,7 +109,7 @@ def test_weighted_pinv_is_a_right_inverse() -> None:
 def test_weighted_pinv_minimises_the_weighted_norm() -> None:
     """Among all q̇ with J q̇ = v, J_W† v minimises q̇ᵀ W q̇: the KKT system of that
     constrained least-squares problem, solved independently, gives the same q̇."""
-    winv = ctl.pack_controller(CFG)[ctl.CP_WINV : ctl.CP_WINV + 3]
+    winv = ctl.pack_controller(CFG)[ctl.CP.WINV : ctl.CP.WINV + 3]
     w = np.diag(1.0 / winv)
     rng = np.random.default_rng(2)
     for q in random_poses(30, 5):
@@ -125,10 +125,10 @@ def test_weighted_pinv_minimises_the_weighted_norm() -> None:
 def joint_reference(q: np.ndarray, v: tuple[float, float], cp: np.ndarray) -> np.ndarray:
     sc = ctl.scratch()
     sc.q[:] = q
-    sc.winv[:] = cp[ctl.CP_WINV : ctl.CP_WINV + 3]
+    sc.winv[:] = cp[ctl.CP.WINV : ctl.CP.WINV + 3]
     cs = np.zeros(ctl.N_CS)
     ctl._joint_reference(v[0], v[1], np.zeros(ctl.N_RES), MAN.mech, cp, cs, sc)
-    return cs[ctl.CS_QDREF : ctl.CS_QDREF + 3]
+    return cs[ctl.CS.QDREF : ctl.CS.QDREF + 3]
 
 
 def cost_h(q: np.ndarray) -> float:
@@ -139,18 +139,18 @@ def cost_h(q: np.ndarray) -> float:
 
 def test_null_space_motion_is_gradient_descent_without_tool_motion() -> None:
     cp = ctl.pack_controller(CFG)
-    k0 = cp[ctl.CP_K0]
+    k0 = cp[ctl.CP.K0]
     assert k0 > 0.0
     for q in random_poses(30, 7):
         qd = joint_reference(q, (0.0, 0.0), cp)
         jac = MAN.jacobian(q)
         np.testing.assert_allclose(jac @ qd, 0.0, atol=1e-12)  # no tool-point velocity
         grad = np.array([(cost_h(q + d) - cost_h(q - d)) / 2e-6 for d in np.eye(3) * 1e-6])
-        _, pinv = pinv_of(q, cp[ctl.CP_WINV : ctl.CP_WINV + 3])
+        _, pinv = pinv_of(q, cp[ctl.CP.WINV : ctl.CP.WINV + 3])
         np.testing.assert_allclose(qd, -k0 * (np.eye(3) - pinv @ jac) @ grad, atol=1e-8)
         proj = np.eye(3) - pinv @ jac  # a W-orthogonal projector: P² = P, W P symmetric
         np.testing.assert_allclose(proj @ proj, proj, atol=1e-12)
-        w = np.diag(1.0 / cp[ctl.CP_WINV : ctl.CP_WINV + 3])
+        w = np.diag(1.0 / cp[ctl.CP.WINV : ctl.CP.WINV + 3])
         np.testing.assert_allclose(w @ proj, (w @ proj).T, atol=1e-9)
 
 
@@ -180,11 +180,11 @@ def steady_speed(joint: int, qd_cmd: float, overrides: dict) -> float:
     sim = Simulation(cfg, 1)
     sim.reset(0, make_base_motion(cfg, np.random.default_rng(0)), np.random.default_rng(1))
     res = np.zeros((1, ctl.N_RES))
-    res[0, ctl.RES_JOINT + joint] = qd_cmd
-    sim.cp[0, ctl.CP_KP] = 0.0  # no position loop: q̇_ref is the residual alone
-    sim.cp[0, ctl.CP_K0] = 0.0
+    res[0, ctl.RES.JOINT + joint] = qd_cmd
+    sim.cp[0, ctl.CP.KP] = 0.0  # no position loop: q̇_ref is the residual alone
+    sim.cp[0, ctl.CP.K0] = 0.0
     logs = np.concatenate([sim.run(res=res) for _ in range(50)], axis=1)[0]
-    q = logs[:, core.LOG_Q + joint]
+    q = logs[:, core.LOG.Q + joint]
     return float((q[-1] - q[-301]) / 0.3)
 
 
@@ -204,13 +204,13 @@ def test_ablations_pack_as_named() -> None:
     packed = {n: ctl.pack_controller(heave_gym.load_config(overrides=o))
               for n, o in ctl.ABLATIONS.items()}  # fmt: skip
     ref = packed["classical"]
-    assert np.all(packed["unweighted"][ctl.CP_WINV : ctl.CP_WINV + 3] == 1.0)
-    assert not np.all(ref[ctl.CP_WINV : ctl.CP_WINV + 3] == 1.0)
-    assert packed["no_nullspace"][ctl.CP_K0] == 0.0 < ref[ctl.CP_K0]
-    assert packed["pi_only"][ctl.CP_FF] == 0.0 and packed["ff_only"][ctl.CP_FB] == 0.0
-    assert packed["passive"][ctl.CP_PASSIVE] == 1.0 and ref[ctl.CP_PASSIVE] == 0.0
-    np.testing.assert_array_equal(packed["nominal_ff"][ctl.CP_FFSCALE : ctl.CP_FFSCALE + 3], 1.0)
-    assert np.all(ref[ctl.CP_FFSCALE : ctl.CP_FFSCALE + 3] != 1.0)
+    assert np.all(packed["unweighted"][ctl.CP.WINV : ctl.CP.WINV + 3] == 1.0)
+    assert not np.all(ref[ctl.CP.WINV : ctl.CP.WINV + 3] == 1.0)
+    assert packed["no_nullspace"][ctl.CP.K0] == 0.0 < ref[ctl.CP.K0]
+    assert packed["pi_only"][ctl.CP.FF] == 0.0 and packed["ff_only"][ctl.CP.FB] == 0.0
+    assert packed["passive"][ctl.CP.PASSIVE] == 1.0 and ref[ctl.CP.PASSIVE] == 0.0
+    np.testing.assert_array_equal(packed["nominal_ff"][ctl.CP.FFSCALE : ctl.CP.FFSCALE + 3], 1.0)
+    assert np.all(ref[ctl.CP.FFSCALE : ctl.CP.FFSCALE + 3] != 1.0)
     for name, cp in packed.items():  # each ablation differs from classical in its own entries
         assert name == "classical" or np.any(cp != ref)
 
@@ -221,7 +221,7 @@ def test_passive_holds_valves_closed() -> None:
     waves, sensors, _ = episode_rngs(0)
     sim.reset(0, make_base_motion(cfg, waves), sensors)
     log = np.concatenate([sim.run() for _ in range(100)], axis=1)
-    assert np.all(log[..., core.LOG_U : core.LOG_U + 3] == 0.0)
+    assert np.all(log[..., core.LOG.U : core.LOG.U + 3] == 0.0)
     assert np.all(sim.plant.spool_positions() == 0.0)
 
 
@@ -231,10 +231,10 @@ def test_anti_windup_bounds_the_integrator() -> None:
     sim = Simulation(cfg, 1)
     sim.reset(0, make_base_motion(cfg, np.random.default_rng(0)), np.random.default_rng(1))
     res = np.zeros((1, ctl.N_RES))
-    res[0, ctl.RES_JOINT + 2] = 5.0  # 5 m/s telescope: impossible
+    res[0, ctl.RES.JOINT + 2] = 5.0  # 5 m/s telescope: impossible
     log = np.concatenate([sim.run(res=res) for _ in range(5)], axis=1)[0]  # 0.1 s, mid-stroke
-    assert np.all(log[-50:, core.LOG_U + 2] >= 1.0)
-    assert np.all(np.abs(sim.cs[0, ctl.CS_INT : ctl.CS_INT + 3]) <= 1.0)
+    assert np.all(log[-50:, core.LOG.U + 2] >= 1.0)
+    assert np.all(np.abs(sim.cs[0, ctl.CS.INT : ctl.CS.INT + 3]) <= 1.0)
 
 
 # --- 5. closed loop on the full plant, default sensors ----------------------------------------
@@ -246,7 +246,7 @@ def test_step_of_the_target_is_reached_and_held() -> None:
     waves, sensors, _ = episode_rngs(0)
     sim.reset(0, make_base_motion(cfg, waves), sensors)
     for axis in (0, 1):
-        sim.cs[0, ctl.CS_TARGET + axis] += 0.05
+        sim.cs[0, ctl.CS.TARGET + axis] += 0.05
         log = np.concatenate([sim.run() for _ in range(200)], axis=1)[0]  # 4 s
         err = np.hypot(log[:, 0], log[:, 1])
         assert err[0] > 0.045  # the step was there
@@ -331,7 +331,7 @@ STIFF = {"hydraulics.bulk_modulus": 8.0e9, "sim.dt_phys": 2.0e-5,
 def _speeds(overrides: dict) -> dict[str, np.ndarray]:
     """Pure feed-forward on a 0.5 Hz, 50 mm heave, 10-20 s sampled at the agent rate: the
     commanded piston speeds v_ref, the true ones C(q) q̇, and the feed-forward's own view."""
-    from heave_gym.hydraulics import AREA_A, K_VALVE, P_SUPPLY, P_TANK, pack_hydraulics
+    from heave_gym.hydraulics import HYD, pack_hydraulics
 
     config = heave_gym.load_config(overrides={**SINE, **overrides})
     arm = heave_gym.Manipulator(config)
@@ -345,15 +345,15 @@ def _speeds(overrides: dict) -> dict[str, np.ndarray]:
             continue
         out["t"].append(sim.time[0])
         x, cs = sim.plant.state[0], sim.cs[0].copy()
-        q, qd = x[core.IQ : core.IQ + 3], x[core.IQD : core.IQD + 3]
-        v_ref = cs[ctl.CS_VREF : ctl.CS_VREF + 3]
-        p_f, u_ff = cs[ctl.CS_PF : ctl.CS_PF + 3], cs[ctl.CS_UFF : ctl.CS_UFF + 3]
-        dp = np.where(v_ref >= 0, rows[:, P_SUPPLY] - p_f, p_f - rows[:, P_TANK])
+        q, qd = x[core.X.Q : core.X.Q + 3], x[core.X.QD : core.X.QD + 3]
+        v_ref = cs[ctl.CS.VREF : ctl.CS.VREF + 3]
+        p_f, u_ff = cs[ctl.CS.PF : ctl.CS.PF + 3], cs[ctl.CS.UFF : ctl.CS.UFF + 3]
+        dp = np.where(v_ref >= 0, rows[:, HYD.P_SUPPLY] - p_f, p_f - rows[:, HYD.P_TANK])
         out["v_ref"].append(v_ref)
         out["v"].append(np.diag(arm.cylinder_jacobian(q)) * qd)
-        out["v_ff"].append(rows[:, K_VALVE] * u_ff * np.sqrt(dp) / rows[:, AREA_A])
-        out["s"].append(x[core.IS : core.IS + 3])
-        out["u"].append(cs[ctl.CS_U : ctl.CS_U + 3])
+        out["v_ff"].append(rows[:, HYD.K_VALVE] * u_ff * np.sqrt(dp) / rows[:, HYD.AREA_A])
+        out["s"].append(x[core.X.S : core.X.S + 3])
+        out["u"].append(cs[ctl.CS.U : ctl.CS.U + 3])
     return {k: np.array(v) for k, v in out.items()}
 
 

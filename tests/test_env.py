@@ -18,25 +18,9 @@ import pytest
 
 import heave_gym
 from heave_gym import core, simulation
-from heave_gym.controller import (
-    ABLATIONS,
-    CP_VALVE_ON,
-    CS_TARGET,
-    global_tool_position,
-    pack_controller,
-)
+from heave_gym.controller import ABLATIONS, CP, CS, global_tool_position, pack_controller
 from heave_gym.env import HeaveCompEnv
-from heave_gym.sensors import (
-    N_NOISE,
-    S_POT,
-    S_PRESSURE,
-    Y_PA,
-    Y_PB,
-    Y_Q,
-    Z_PA,
-    Z_PB,
-    Z_POT,
-)
+from heave_gym.sensors import N_NOISE, S, Y, Z
 from heave_gym.simulation import Simulation, start_episode
 from heave_gym.vector import HeaveCompVectorEnv
 
@@ -127,7 +111,7 @@ def simulation_alone(seed: int, n_steps: int, overrides: dict | None = None) -> 
     cfg = heave_gym.load_config(overrides=overrides)
     sim = Simulation(cfg, 1)
     start_episode(sim, 0, seed)
-    return np.array([sim.run()[0, -1, core.LOG_E : core.LOG_E + 2] for _ in range(n_steps)])
+    return np.array([sim.run()[0, -1, core.LOG.E : core.LOG.E + 2] for _ in range(n_steps)])
 
 
 @pytest.mark.parametrize("mode", MODES)
@@ -197,7 +181,7 @@ def test_reward_terms_add_up_and_tool_error_is_true_global_error() -> None:
         base = sim.motions[0]((k + 1) * env.dt)
         xb, yb = env.batch.sim.plant.manipulator.tool_position(q)
         g = global_tool_position(xb, yb, base[0], base[3], heave_gym.load_config().manipulator.e)
-        np.testing.assert_allclose(info["tool_error"], sim.cs[0, CS_TARGET : CS_TARGET + 2] - g,
+        np.testing.assert_allclose(info["tool_error"], sim.cs[0, CS.TARGET : CS.TARGET + 2] - g,
                                    atol=1e-12)  # fmt: skip
     assert info["reward_action"] < 0.0
 
@@ -211,7 +195,7 @@ def test_truncation_at_the_episode_duration() -> None:
 def test_numerical_failure_terminates_without_nan() -> None:
     env = HeaveCompEnv()
     _obs0, _ = env.reset(seed=0)
-    env.batch.sim.plant._x[0, core.IPA] = np.inf  # a diverged integrator
+    env.batch.sim.plant._x[0, core.X.PA] = np.inf  # a diverged integrator
     obs, r, term, trunc, info = env.step(np.zeros(3))
     assert term and not trunc and "failure" in info
     assert np.all(np.isfinite(obs)) and np.isfinite(r) and np.all(np.isfinite(info["tool_error"]))
@@ -250,12 +234,12 @@ def test_sensor_noise_is_the_episode_generators_draws_tick_by_tick() -> None:
         sim.run(1)
         z = sensors_rng.standard_normal(N_NOISE)
         y = sim.y[1]
-        p_a, p_b = x[core.IPA : core.IPA + 3], x[core.IPB : core.IPB + 3]
+        p_a, p_b = x[core.X.PA : core.X.PA + 3], x[core.X.PB : core.X.PB + 3]
         scale = max(p_a.max(), p_b.max()) * 1e-15  # the rounding of p + std z
-        noise_a, noise_b = sp[S_PRESSURE] * z[Z_PA : Z_PA + 3], sp[S_PRESSURE] * z[Z_PB : Z_PB + 3]
-        np.testing.assert_allclose(y[Y_PA : Y_PA + 3] - p_a, noise_a, atol=scale)
-        np.testing.assert_allclose(y[Y_PB : Y_PB + 3] - p_b, noise_b, atol=scale)
-        assert y[Y_Q + 2] - x[core.IQ + 2] == pytest.approx(sp[S_POT] * z[Z_POT], abs=1e-15)
+        noise_a, noise_b = sp[S.PRESSURE] * z[Z.PA : Z.PA + 3], sp[S.PRESSURE] * z[Z.PB : Z.PB + 3]
+        np.testing.assert_allclose(y[Y.PA : Y.PA + 3] - p_a, noise_a, atol=scale)
+        np.testing.assert_allclose(y[Y.PB : Y.PB + 3] - p_b, noise_b, atol=scale)
+        assert y[Y.Q + 2] - x[core.X.Q + 2] == pytest.approx(sp[S.POT] * z[Z.POT], abs=1e-15)
     assert sim._rngs[1].bit_generator.state == sensors_rng.bit_generator.state
 
 
@@ -325,7 +309,7 @@ def test_randomisation_is_off_by_default_and_within_ranges() -> None:
     again = env.reset(seed=3)[1]["randomization"]
     assert again == draws[3]
     mech = env.batch.sim.plant.mech[0]
-    assert mech[heave_gym.kinematics.MECH_M_PAYLOAD] == again["payload"]
+    assert mech[heave_gym.kinematics.MECH.M_PAYLOAD] == again["payload"]
     assert np.all(env.batch.sim.mech_c[0] == HeaveCompEnv().batch.sim.mech_c[0])  # nominal model
 
 
@@ -449,4 +433,4 @@ def test_sb3_vec_env_equals_single_envs() -> None:
 def test_vector_env_uses_the_controller_rows_of_its_mode() -> None:
     envs = HeaveCompVectorEnv(2, classical=False)
     expect = pack_controller(heave_gym.load_config())
-    assert np.all(envs.batch.sim.cp[:, CP_VALVE_ON] == 0.0) and expect[CP_VALVE_ON] == 1.0
+    assert np.all(envs.batch.sim.cp[:, CP.VALVE_ON] == 0.0) and expect[CP.VALVE_ON] == 1.0

@@ -225,7 +225,8 @@ def test_valve_slam_limits_pressures_by_relief_and_anti_cavitation(cyl):
     assert pb.max() > lim.relief_pressure and pa.min() < lim.floor_pressure
     assert pb.max() < lim.relief_pressure + a_b * v0 / lim.relief_gain[cyl] + eps
     assert pa.min() > lim.floor_pressure - a_a * v0 / lim.cavitation_gain[cyl] - eps
-    assert pa.min() > row[hy.P_GUARD_LO] and pb.max() < row[hy.P_GUARD_HI]  # guard never acts
+    guard = hy.HYD
+    assert pa.min() > row[guard.P_GUARD_LO] and pb.max() < row[guard.P_GUARD_HI]  # never acts
 
 
 def test_clamp_pressure_guard():
@@ -339,8 +340,9 @@ def test_eigenvalues_fit_the_fixed_step(cyl):
 def test_pack_layout_and_validation():
     assert ROWS.shape == (3, hy.N_HYD) and ROWS.flags.c_contiguous
     a_a, a_b = _areas(2)
-    assert ROWS[2, hy.AREA_A] == pytest.approx(a_a) and ROWS[2, hy.AREA_B] == pytest.approx(a_b)
-    assert tuple(ROWS[:, hy.STROKE]) == STROKES
+    assert ROWS[2, hy.HYD.AREA_A] == pytest.approx(a_a)
+    assert ROWS[2, hy.HYD.AREA_B] == pytest.approx(a_b)
+    assert tuple(ROWS[:, hy.HYD.STROKE]) == STROKES
     with pytest.raises(ConfigError, match="rod_diameter"):
         _rows({"hydraulics.cylinder.rod_diameter": [0.05, 0.02, 0.012]})
     with pytest.raises(ConfigError, match="relief_pressure"):

@@ -45,35 +45,35 @@ def test_every_other_manipulator_value_is_assumed_with_a_reason():
 
 # Each packed entry written out by hand: (index constant, config key, element).
 LAYOUT = [
-    (kin.MECH_L1, "L1", None),
-    (kin.MECH_L2, "L2", None),
-    (kin.MECH_R1, "R1", None),
-    (kin.MECH_R2, "R2", None),
-    (kin.MECH_E, "e", None),
-    (kin.MECH_G, "g", None),
-    (kin.MECH_M_INNER, "m_inner", None),
-    (kin.MECH_C_INNER, "c_inner", None),
-    (kin.MECH_I_INNER, "I_inner", None),
-    (kin.MECH_M_OUTER, "m_outer", None),
-    (kin.MECH_C_OUTER, "c_outer", None),
-    (kin.MECH_I_OUTER, "I_outer", None),
-    (kin.MECH_M_TELE, "m_tele", None),
-    (kin.MECH_C_TELE, "c_tele", None),
-    (kin.MECH_I_TELE, "I_tele", None),
-    (kin.MECH_M_PAYLOAD, "m_payload", None),
-    (kin.MECH_CYL1_X, "cyl1_base", 0),
-    (kin.MECH_CYL1_Y, "cyl1_base", 1),
-    (kin.MECH_CYL2_X, "cyl2_mount", 0),
-    (kin.MECH_CYL2_Y, "cyl2_mount", 1),
-    (kin.MECH_CYL3_L0, "cyl3_length_at_zero", None),
-    *[(kin.MECH_L_CLOSED + i, "cyl_closed_length", i) for i in range(3)],
-    *[(kin.MECH_STROKE + i, "cyl_stroke", i) for i in range(3)],
-    *[(kin.MECH_Q_MIN + i, "q_min", i) for i in range(3)],
-    *[(kin.MECH_Q_MAX + i, "q_max", i) for i in range(3)],
-    *[(kin.MECH_QD_MIN + i, "qd_min", i) for i in range(3)],
-    *[(kin.MECH_QD_MAX + i, "qd_max", i) for i in range(3)],
+    (kin.MECH.L1, "L1", None),
+    (kin.MECH.L2, "L2", None),
+    (kin.MECH.R1, "R1", None),
+    (kin.MECH.R2, "R2", None),
+    (kin.MECH.E, "e", None),
+    (kin.MECH.G, "g", None),
+    (kin.MECH.M_INNER, "m_inner", None),
+    (kin.MECH.C_INNER, "c_inner", None),
+    (kin.MECH.I_INNER, "I_inner", None),
+    (kin.MECH.M_OUTER, "m_outer", None),
+    (kin.MECH.C_OUTER, "c_outer", None),
+    (kin.MECH.I_OUTER, "I_outer", None),
+    (kin.MECH.M_TELE, "m_tele", None),
+    (kin.MECH.C_TELE, "c_tele", None),
+    (kin.MECH.I_TELE, "I_tele", None),
+    (kin.MECH.M_PAYLOAD, "m_payload", None),
+    (kin.MECH.CYL1_X, "cyl1_base", 0),
+    (kin.MECH.CYL1_Y, "cyl1_base", 1),
+    (kin.MECH.CYL2_X, "cyl2_mount", 0),
+    (kin.MECH.CYL2_Y, "cyl2_mount", 1),
+    (kin.MECH.CYL3_L0, "cyl3_length_at_zero", None),
+    *[(kin.MECH.L_CLOSED + i, "cyl_closed_length", i) for i in range(3)],
+    *[(kin.MECH.STROKE + i, "cyl_stroke", i) for i in range(3)],
+    *[(kin.MECH.Q_MIN + i, "q_min", i) for i in range(3)],
+    *[(kin.MECH.Q_MAX + i, "q_max", i) for i in range(3)],
+    *[(kin.MECH.QD_MIN + i, "qd_min", i) for i in range(3)],
+    *[(kin.MECH.QD_MAX + i, "qd_max", i) for i in range(3)],
 ]
-DERIVED = [kin.MECH_CYL1_COS, kin.MECH_CYL1_SIN, kin.MECH_CYL2_COS, kin.MECH_CYL2_SIN]
+DERIVED = [kin.MECH.CYL1_COS, kin.MECH.CYL1_SIN, kin.MECH.CYL2_COS, kin.MECH.CYL2_SIN]
 
 
 def test_packed_layout_covers_every_slot_once():
@@ -89,15 +89,15 @@ def test_pack_puts_each_value_at_its_index():
     for index, key, element in LAYOUT:
         value = section[key] if element is None else section[key][element]
         assert mech[index] == value, key
-    assert mech[kin.MECH_CYL1_COS] == math.cos(section.cyl1_bracket)
-    assert mech[kin.MECH_CYL1_SIN] == math.sin(section.cyl1_bracket)
-    assert mech[kin.MECH_CYL2_COS] == math.cos(section.cyl2_bracket)
-    assert mech[kin.MECH_CYL2_SIN] == math.sin(section.cyl2_bracket)
+    assert mech[kin.MECH.CYL1_COS] == math.cos(section.cyl1_bracket)
+    assert mech[kin.MECH.CYL1_SIN] == math.sin(section.cyl1_bracket)
+    assert mech[kin.MECH.CYL2_COS] == math.cos(section.cyl2_bracket)
+    assert mech[kin.MECH.CYL2_SIN] == math.sin(section.cyl2_bracket)
 
 
 def test_pack_follows_overrides():
     mech = kin.pack_mechanics(load_config(overrides={"manipulator.m_payload": 3.5}))
-    assert mech[kin.MECH_M_PAYLOAD] == 3.5
+    assert mech[kin.MECH.M_PAYLOAD] == 3.5
 
 
 def test_tool_position_is_eqs_1_2(arm):

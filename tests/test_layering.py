@@ -12,8 +12,8 @@ import heave_gym
 
 PACKAGE = Path(heave_gym.__file__).resolve().parent
 #: compiled code and what it may lean on: itself, the parameter file and the base-motion tables
-COMPILED_MAY_IMPORT = {"_jit", "kinematics", "dynamics", "hydraulics", "sensors", "controller",
-                       "core", "task", "config", "waves"}  # fmt: skip
+COMPILED_MAY_IMPORT = {"_jit", "layout", "kinematics", "dynamics", "hydraulics", "sensors",
+                       "controller", "core", "task", "config", "waves"}  # fmt: skip
 TOOLS = {"metrics", "evaluation", "benchmark", "agents", "plots", "io", "cli"}
 BELOW_TOOLS = {"env", "vector", "sb3", "render", "plant", "simulation", "batch", "randomize"}
 
@@ -53,7 +53,7 @@ def test_compiled_code_imports_no_env_cli_or_rl_module() -> None:
 
 
 def test_nothing_below_the_tools_imports_a_tool() -> None:
-    for module in sorted(BELOW_TOOLS | _compiled() | {"config", "waves"}):
+    for module in sorted(BELOW_TOOLS | _compiled() | {"config", "layout", "waves"}):
         tools = _imports(module) & TOOLS
         assert not tools, f"{module}.py imports the tools {sorted(tools)}"
 

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from heave_gym import load_config
-from heave_gym.core import IPA, IPB, IQ, IQD
+from heave_gym.core import X
 from heave_gym.dynamics import kinetic_energy_kernel, potential_energy_kernel
-from heave_gym.hydraulics import AREA_A, AREA_B, BETA, STROKE, VOL_A0, VOL_B0
+from heave_gym.hydraulics import HYD
 from heave_gym.plant import Plant
 
 Q_MID = np.array([1.9, 1.59, 0.1])
@@ -53,16 +53,16 @@ def fluid_energy(dvol: float, p0: float, v0: float, beta: float) -> float:
 def total_energy(plant: Plant, x: np.ndarray, ref: np.ndarray) -> float:
     """Kinetic + gravitational + oil energy of state ``x`` relative to the state ``ref``."""
     man, mech, hyd = plant.manipulator, plant.mech[0], plant.hyd[0]
-    q, qd = x[IQ : IQ + 3], x[IQD : IQD + 3]
+    q, qd = x[X.Q : X.Q + 3], x[X.QD : X.QD + 3]
     energy = kinetic_energy_kernel(q, qd, mech) + potential_energy_kernel(q, 0.0, mech)
     xp = man.cylinder_lengths(q) - man.closed_lengths
-    xp0 = man.cylinder_lengths(ref[IQ : IQ + 3]) - man.closed_lengths
+    xp0 = man.cylinder_lengths(ref[X.Q : X.Q + 3]) - man.closed_lengths
     for i, row in enumerate(hyd):
-        va0 = row[VOL_A0] + row[AREA_A] * xp0[i]
-        vb0 = row[VOL_B0] + row[AREA_B] * (row[STROKE] - xp0[i])
+        va0 = row[HYD.VOL_A0] + row[HYD.AREA_A] * xp0[i]
+        vb0 = row[HYD.VOL_B0] + row[HYD.AREA_B] * (row[HYD.STROKE] - xp0[i])
         dx = xp[i] - xp0[i]
-        energy += fluid_energy(row[AREA_A] * dx, ref[IPA + i], va0, row[BETA])
-        energy += fluid_energy(-row[AREA_B] * dx, ref[IPB + i], vb0, row[BETA])
+        energy += fluid_energy(row[HYD.AREA_A] * dx, ref[X.PA + i], va0, row[HYD.BETA])
+        energy += fluid_energy(-row[HYD.AREA_B] * dx, ref[X.PB + i], vb0, row[HYD.BETA])
     return energy
 
 
@@ -71,13 +71,13 @@ def _energy_drift(dt_phys: float) -> tuple[float, float, float]:
     cfg = load_config(overrides={**LOSSLESS, "sim.dt_phys": dt_phys})
     plant = Plant(cfg)
     x0 = plant.rest_state(Q_MID)
-    x0[IQD : IQD + 3] = [0.02, -0.03, 0.01]
+    x0[X.QD : X.QD + 3] = [0.02, -0.03, 0.01]
     plant.set_state(x0[None])
     n = 10_000
     states = rollout(plant, np.zeros((n + 1, 6)), np.zeros((n, 3)), ticks_per_call=100)
     e = np.array([total_energy(plant, s, x0) for s in states])
-    injected = kinetic_energy_kernel(Q_MID, x0[IQD : IQD + 3], plant.mech[0])
-    return np.max(np.abs(e - e[0])), injected, np.ptp(states[:, IQ])
+    injected = kinetic_energy_kernel(Q_MID, x0[X.QD : X.QD + 3], plant.mech[0])
+    return np.max(np.abs(e - e[0])), injected, np.ptp(states[:, X.Q])
 
 
 @pytest.mark.slow
@@ -123,7 +123,7 @@ def test_constant_base_acceleration_acts_as_gravity():
     heavy = rollout(heavier, np.zeros((n + 1, 6)), _commands(n))
     scale = np.abs(heavy).max(axis=0) + 1e-12
     assert np.max(np.abs(accelerated - heavy) / scale) < 1e-9
-    assert np.ptp(heavy[:, IQ]) > 1e-3  # the commands do move the joints
+    assert np.ptp(heavy[:, X.Q]) > 1e-3  # the commands do move the joints
 
 
 @pytest.mark.parametrize("direction", [1.0, -1.0])
@@ -139,7 +139,7 @@ def test_full_opening_against_end_stops(direction):
     states = rollout(plant, np.zeros((n + 1, 6)), np.full((n, 3), direction))
     man = plant.manipulator
     lim = cfg.hydraulics.limits
-    xp = np.array([man.cylinder_lengths(s[IQ : IQ + 3]) - man.closed_lengths for s in states])
+    xp = np.array([man.cylinder_lengths(s[X.Q : X.Q + 3]) - man.closed_lengths for s in states])
     tol = 0.006
     assert np.all(xp >= -tol) and np.all(xp <= man.strokes + tol)
     stop = man.strokes if direction > 0 else np.zeros(3)
@@ -147,7 +147,7 @@ def test_full_opening_against_end_stops(direction):
     overshoot = np.max(np.asarray(cfg.hydraulics.valve.nominal_flow)) / np.min(
         np.asarray(lim.relief_gain)
     )
-    p = states[:, IPA : IPB + 3]
+    p = states[:, X.PA : X.PB + 3]
     assert p.min() >= lim.floor_pressure - overshoot
     assert p.max() <= lim.relief_pressure + overshoot
     assert np.all(np.isfinite(states))
@@ -159,13 +159,13 @@ def test_holding_pressures_balance_the_load():
     x = plant.rest_state(Q_MID)
     plant.set_state(x[None])
     hyd = plant.hyd[0]
-    force = x[IPA : IPA + 3] * hyd[:, AREA_A] - x[IPB : IPB + 3] * hyd[:, AREA_B]
+    force = x[X.PA : X.PA + 3] * hyd[:, HYD.AREA_A] - x[X.PB : X.PB + 3] * hyd[:, HYD.AREA_B]
     c = np.diag(plant.manipulator.cylinder_jacobian(Q_MID))
     tau = plant.manipulator.bias_forces(Q_MID, np.zeros(3), np.zeros(6))
     np.testing.assert_allclose(c * force, tau, rtol=1e-12, atol=1e-9)
     # and the plant stays put: 1 s with valves closed moves the joints by little
     states = rollout(plant, np.zeros((1001, 6)), np.zeros((1000, 3)))
-    assert np.max(np.abs(states[:, IQ : IQ + 3] - Q_MID)) < 2e-3
+    assert np.max(np.abs(states[:, X.Q : X.Q + 3] - Q_MID)) < 2e-3
 
 
 def test_default_holding_pressures_are_mid_range():
@@ -174,7 +174,7 @@ def test_default_holding_pressures_are_mid_range():
     cfg = load_config()
     plant = Plant(cfg)
     q_mid = 0.5 * (plant.manipulator.q_min + plant.manipulator.q_max)
-    p_a = plant.rest_state(q_mid)[IPA : IPA + 3]
+    p_a = plant.rest_state(q_mid)[X.PA : X.PA + 3]
     ratio = p_a / cfg.hydraulics.supply_pressure
     assert np.all((ratio > 0.2) & (ratio < 0.7)), ratio
 
@@ -247,14 +247,14 @@ def test_named_readouts_are_copies_of_the_state():
     for e in range(2):
         plant.reset(q[e], e)
     x = plant.state
-    x[:, IQD : IQD + 3] = rng.normal(size=(2, 3))
+    x[:, X.QD : X.QD + 3] = rng.normal(size=(2, 3))
     plant.set_state(x)
     man = plant.manipulator
     np.testing.assert_array_equal(plant.joint_positions(), q)
-    np.testing.assert_array_equal(plant.joint_velocities(), x[:, IQD : IQD + 3])
+    np.testing.assert_array_equal(plant.joint_velocities(), x[:, X.QD : X.QD + 3])
     pressures = plant.cylinder_pressures()
-    np.testing.assert_array_equal(pressures[..., 0], x[:, IPA : IPA + 3])
-    np.testing.assert_array_equal(pressures[..., 1], x[:, IPB : IPB + 3])
+    np.testing.assert_array_equal(pressures[..., 0], x[:, X.PA : X.PA + 3])
+    np.testing.assert_array_equal(pressures[..., 1], x[:, X.PB : X.PB + 3])
     pistons = [man.cylinder_lengths(qe) - man.closed_lengths for qe in q]
     np.testing.assert_allclose(plant.piston_positions(), pistons)
     np.testing.assert_allclose(plant.tool_positions(), [man.tool_position(qe) for qe in q])

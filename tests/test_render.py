@@ -11,7 +11,7 @@ import pytest
 
 from heave_gym import Manipulator, load_config
 from heave_gym.controller import global_tool_position
-from heave_gym.kinematics import MECH_E
+from heave_gym.kinematics import MECH
 from heave_gym.render import Renderer, cylinder_points
 
 BASE = np.array([0.02, 0.0, 0.0, 0.05, 0.0, 0.0])
@@ -36,7 +36,7 @@ def renderer(config):
 
 def _target(arm: Manipulator, q: np.ndarray, base: np.ndarray) -> np.ndarray:
     x, y = arm.tool_position(q)
-    return np.array(global_tool_position(x, y, base[0], base[3], arm.mech[MECH_E]))
+    return np.array(global_tool_position(x, y, base[0], base[3], arm.mech[MECH.E]))
 
 
 def test_cylinder_points_match_the_dynamics_cylinder_lengths(arm):
@@ -50,7 +50,7 @@ def test_cylinder_points_match_the_dynamics_cylinder_lengths(arm):
 
 def test_to_global_matches_the_controllers_global_tool_position(renderer, arm):
     points = np.random.default_rng(4).uniform(-1.0, 2.0, size=(20, 2))
-    h, phi, e = 0.07, -0.12, arm.mech[MECH_E]
+    h, phi, e = 0.07, -0.12, arm.mech[MECH.E]
     expected = [global_tool_position(x, y, h, phi, e) for x, y in points]
     np.testing.assert_allclose(renderer.to_global(points, h, phi), expected, atol=1e-12)
 

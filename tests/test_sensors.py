@@ -44,10 +44,10 @@ def test_encoders_quantise_within_half_a_step():
     y = _run(sp, q)
     for j in range(2):
         res = CFG.sensors.encoder_resolution[j]
-        err = y[:, se.Y_Q + j] - q[:, j]
+        err = y[:, se.Y.Q + j] - q[:, j]
         assert np.abs(err).max() <= 0.5 * res * (1 + 1e-9)
         assert np.abs(err).max() > 0.45 * res  # it really quantises
-        counts = y[:, se.Y_Q + j] / res
+        counts = y[:, se.Y.Q + j] / res
         np.testing.assert_allclose(counts, np.round(counts), atol=1e-6)
 
 
@@ -61,13 +61,13 @@ def test_noise_statistics_match_the_configuration():
     y = _run(sp, q, base=base, z=z)
     s = CFG.sensors
     channels = [
-        (y[:, se.Y_Q + 2] - 0.1, s.potentiometer_noise),
-        (y[:, se.Y_PA : se.Y_PA + 3] - 5e6, s.pressure_noise),
-        (y[:, se.Y_PB : se.Y_PB + 3] - 3e6, s.pressure_noise),
-        (y[s.mru_latency :, se.Y_H] - 0.05, s.mru_heave_noise),
-        (y[s.mru_latency :, se.Y_HD] - 0.01, s.mru_heave_rate_noise),
-        (y[s.mru_latency :, se.Y_PHI] - 0.02, s.mru_pitch_noise),
-        (y[s.mru_latency :, se.Y_PHID] + 0.01, s.mru_pitch_rate_noise),
+        (y[:, se.Y.Q + 2] - 0.1, s.potentiometer_noise),
+        (y[:, se.Y.PA : se.Y.PA + 3] - 5e6, s.pressure_noise),
+        (y[:, se.Y.PB : se.Y.PB + 3] - 3e6, s.pressure_noise),
+        (y[s.mru_latency :, se.Y.H] - 0.05, s.mru_heave_noise),
+        (y[s.mru_latency :, se.Y.HD] - 0.01, s.mru_heave_rate_noise),
+        (y[s.mru_latency :, se.Y.PHI] - 0.02, s.mru_pitch_noise),
+        (y[s.mru_latency :, se.Y.PHID] + 0.01, s.mru_pitch_rate_noise),
     ]
     for err, std in channels:
         err = err.ravel()
@@ -75,15 +75,15 @@ def test_noise_statistics_match_the_configuration():
         assert err.std() == pytest.approx(std, rel=0.03)
     # Every channel has its own draw: no correlation between any two (11 channels).
     lag = s.mru_latency
-    stacked = np.column_stack([y[: n - lag, : se.Y_H], y[lag:, se.Y_H :]])
-    cols = [se.Y_Q + 2, *range(se.Y_PA, se.Y_PB + 3), *range(se.Y_H, se.Y_PHID + 1)]
+    stacked = np.column_stack([y[: n - lag, : se.Y.H], y[lag:, se.Y.H :]])
+    cols = [se.Y.Q + 2, *range(se.Y.PA, se.Y.PB + 3), *range(se.Y.H, se.Y.PHID + 1)]
     corr = np.corrcoef(stacked[:, cols].T)
     assert np.abs(corr - np.eye(len(cols))).max() < 0.05
     # The telescope's velocity estimate is the filtered difference of its noisy positions:
     # std = (1 − a)/dt · σ · √(2/(1 + a)) (white noise through (1 − z⁻¹)(1 − a)/(1 − a z⁻¹)).
     a = math.exp(-2 * math.pi * s.velocity_cutoff[2] * DT)
     v_std = (1 - a) / DT * s.potentiometer_noise * math.sqrt(2 / (1 + a))
-    assert y[100:, se.Y_QD + 2].std() == pytest.approx(v_std, rel=0.03)
+    assert y[100:, se.Y.QD + 2].std() == pytest.approx(v_std, rel=0.03)
 
 
 def test_same_draws_give_the_same_measurements():
@@ -100,7 +100,7 @@ def test_mru_latency_delays_by_exactly_k_ticks(latency):
     t = np.arange(n) * DT
     base = np.column_stack([np.sin(3 * t), 3 * np.cos(3 * t), 0 * t, t**2, 2 * t, 0 * t]) + 0.1
     y = _run(sp, np.tile([1.5, 1.2, 0.1], (n, 1)), base=base)
-    mru = y[:, [se.Y_H, se.Y_HD, se.Y_PHI, se.Y_PHID]]
+    mru = y[:, [se.Y.H, se.Y.HD, se.Y.PHI, se.Y.PHID]]
     truth = base[:, [0, 1, 3, 4]]
     np.testing.assert_array_equal(mru[latency:], truth[: n - latency])
     np.testing.assert_array_equal(mru[:latency], np.tile(truth[0], (latency, 1)))
@@ -108,7 +108,7 @@ def test_mru_latency_delays_by_exactly_k_ticks(latency):
 
 def test_velocity_estimate_of_a_ramp_converges_to_its_slope():
     sp = se.pack_sensors(load_config(overrides=QUIET))
-    a = sp[se.S_ALPHA : se.S_ALPHA + 3]
+    a = sp[se.S.ALPHA : se.S.ALPHA + 3]
     n = 400
     t = np.arange(n) * DT
     slope = np.array([0.3, -0.2, 0.15])
@@ -116,9 +116,9 @@ def test_velocity_estimate_of_a_ramp_converges_to_its_slope():
     # Exact closed form of the filtered difference from rest: v̂_k = slope (1 − a^k).
     k = np.arange(n)[:, None]
     expected = slope * (1 - a**k)
-    np.testing.assert_allclose(y[:, 2 + se.Y_QD], expected[:, 2], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(y[:, 2 + se.Y.QD], expected[:, 2], rtol=1e-9, atol=1e-12)
     # Quantised encoders: the estimate averages the count steps to the slope.
-    est = y[n // 2 :, se.Y_QD : se.Y_QD + 2].mean(axis=0)
+    est = y[n // 2 :, se.Y.QD : se.Y.QD + 2].mean(axis=0)
     np.testing.assert_allclose(est, slope[:2], rtol=0.01)
 
 
@@ -134,7 +134,7 @@ def test_velocity_estimate_of_a_sinusoid_has_first_order_gain_and_phase():
     for f in (0.5, 5.0, f_c):
         w = 2 * math.pi * f
         y = _run(sp, 1.5 + amp * np.sin(w * t)[:, None] * np.ones(3))
-        v = y[n // 2 :, se.Y_QD + 2]
+        v = y[n // 2 :, se.Y.QD + 2]
         tt = t[n // 2 :]
         # Least-squares amplitude and phase of the estimate at frequency w.
         basis = np.column_stack([np.sin(w * tt), np.cos(w * tt)])
@@ -162,12 +162,12 @@ def test_clean_mode_returns_exact_values_and_true_velocities():
         rng.normal(size=(n, 6)),
     )
     y = _run(sp, q, qd, p_a, p_b, base, z=100 * rng.normal(size=(n, se.N_NOISE)))
-    np.testing.assert_array_equal(y[:, se.Y_Q : se.Y_Q + 3], q)
-    np.testing.assert_array_equal(y[:, se.Y_QD : se.Y_QD + 3], qd)
-    np.testing.assert_array_equal(y[:, se.Y_PA : se.Y_PA + 3], p_a)
-    np.testing.assert_array_equal(y[:, se.Y_PB : se.Y_PB + 3], p_b)
+    np.testing.assert_array_equal(y[:, se.Y.Q : se.Y.Q + 3], q)
+    np.testing.assert_array_equal(y[:, se.Y.QD : se.Y.QD + 3], qd)
+    np.testing.assert_array_equal(y[:, se.Y.PA : se.Y.PA + 3], p_a)
+    np.testing.assert_array_equal(y[:, se.Y.PB : se.Y.PB + 3], p_b)
     np.testing.assert_array_equal(
-        y[:, [se.Y_H, se.Y_HD, se.Y_PHI, se.Y_PHID]], base[:, [0, 1, 3, 4]]
+        y[:, [se.Y.H, se.Y.HD, se.Y.PHI, se.Y.PHID]], base[:, [0, 1, 3, 4]]
     )
 
 
