@@ -12,6 +12,14 @@ faster). ``entry``: the compiled entry points called from Python. All cache to d
 fresh process compiles nothing twice; :func:`compile_notice` says so once when a process is
 about to compile them.
 
+Entry points take bundled arguments, at most six (``tests/test_layering.py``): NamedTuples of
+arrays and scalars such as :class:`heave_gym.core.LoopState` and
+:class:`heave_gym.core.LoopParams`, declared once and shared by an entry point and its
+parallel twin. They cross from Python as plain tuples (``tuple(bundle)``), which numba's
+dispatcher types in C (a NamedTuple argument costs about 0.7 µs more per call, measured), and
+the kernel names them again with ``Bundle(*args)``, which compiles to nothing. numba's
+parallel loops take no nested tuples, so a bundle holds arrays and scalars only.
+
 numba keys a cached function on its own source file only, but inlining and calls compile
 the functions of other modules into it: edit ``hydraulics.py`` and ``core``'s cached loop would
 still run the old code. So the functions of this package are keyed on

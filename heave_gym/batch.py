@@ -17,8 +17,8 @@ import numpy as np
 
 from heave_gym import core
 from heave_gym.config import Config
+from heave_gym.plant import Plant
 from heave_gym.randomize import check_ranges
-from heave_gym.sensors import Y
 from heave_gym.simulation import Simulation, start_episode
 from heave_gym.task import StepOutput, Task
 
@@ -44,7 +44,13 @@ class EnvBatch:
         classical: bool | None = None,
         sea_state: str | Sequence[str] | None = None,
         randomize: bool | None = None,
+        controller_rows: np.ndarray | None = None,
+        plant: Config | None = None,
     ) -> None:
+        """Arguments as :class:`heave_gym.env.HeaveCompEnv`'s, and for evaluations:
+        ``controller_rows`` (N, N_CP) per-environment controller parameters (ablations side
+        by side; default the configuration's) and ``plant`` the plant's parameters when they
+        differ from the controller's nominal model ``config`` (mechanics and hydraulics)."""
         check_ranges(config)
         states = [sea_state] if isinstance(sea_state, str) else list(sea_state or [])
         for name in states:
@@ -56,13 +62,17 @@ class EnvBatch:
         self.task = Task(config, mode, classic, residual_scale)
         self.randomize = config.env.randomize.enabled if randomize is None else bool(randomize)
         self.n = n_envs
-        self.sim = Simulation(config, n_envs)
+        rows = {}
+        if plant is not None:
+            nominal = Plant(plant, 1)
+            rows = {"plant_mech": np.repeat(nominal.mech, n_envs, 0),
+                    "plant_hyd": np.repeat(nominal.hyd, n_envs, 0)}  # fmt: skip
+        self.sim = Simulation(config, n_envs, cp=controller_rows, **rows)
         self.sim.cp[:] = self.task.controller_rows(self.sim.cp)
         self.dt = float(config.sim.dt_agent)
         self.out = StepOutput.zeros(n_envs, self.task)  # the last step's results, per env
-        self.failed = np.zeros(n_envs, bool)
-        self.started = np.zeros(n_envs, bool)
-        self._ready = False  # started.all() and not failed.any(), kept up to date
+        self.failed = np.zeros(n_envs, bool)  # episodes ended by a numerical failure
+        self._n_failed = 0  # failed.sum(), kept up to date
         self.episode_seed = np.full(n_envs, -1, np.int64)
         self.last_log = np.zeros((n_envs, 0, core.N_LOG))
 
@@ -90,9 +100,7 @@ class EnvBatch:
         self.episode_seed[i] = int(seed)
         out = self.out
         out.prev[i], out.steps[i], out.time[i], out.tool_error[i] = 0.0, 0, 0.0, 0.0
-        self.failed[i], self.started[i] = False, True
-        self._ready = bool(self.started.all() and not self.failed.any())
-        self.sim.y[i] = self._rest_measurement(i)
+        self._set_failed(i, False)
         out.obs[i] = self.task.observe(
             self.sim.y[i : i + 1], self.sim.cs[i : i + 1], out.prev[i : i + 1]
         )[0]
@@ -134,35 +142,28 @@ class EnvBatch:
         is thrown away by the caller, who resets it next): a failed state is replaced by the
         rest state so the compiled step stays finite."""
         if self.failed[i]:
-            self.sim.plant._x[i] = self.sim.plant.rest_state(self.config.sim.start_pose, i)
-            self.failed[i] = False
-            self._ready = bool(self.started.all() and not self.failed.any())
+            self.sim.plant.reset(self.config.sim.start_pose, i)
+            self._set_failed(i, False)
 
-    def _rest_measurement(self, i: int) -> np.ndarray:
-        """The sensor vector before the first tick: the exact rest state on a level base."""
-        x = self.sim.plant.state[i]
-        y = np.zeros(self.sim.y.shape[1])
-        y[Y.Q : Y.Q + 3] = x[core.X.Q : core.X.Q + 3]
-        y[Y.PA : Y.PA + 3] = x[core.X.PA : core.X.PA + 3]
-        y[Y.PB : Y.PB + 3] = x[core.X.PB : core.X.PB + 3]
-        return y
+    def _set_failed(self, i: int, failed: bool) -> None:
+        self._n_failed += int(failed) - int(self.failed[i])
+        self.failed[i] = failed
 
     def advance(self, actions: np.ndarray) -> bool:
         """Advance every environment one agent period with checked ``actions`` (N, size) (see
         :meth:`Task.check_action`); the results are in :attr:`out` (:meth:`Task.finish`).
         Returns False when some environment failed (its state is no longer finite)."""
-        if not self._ready:
-            if not self.started.all():
-                raise RuntimeError("step: call reset() first")
+        if not self.sim.ready:
+            raise RuntimeError("step: call reset() first")
+        if self._n_failed:
             raise RuntimeError("step: an episode ended with a numerical failure; reset it first")
         self.task.residual(actions, self.sim.res)
         log = self.sim.run()
         self.last_log = log  # the period's tick log (N, ticks, N_LOG): evaluation reads it
-        sim = self.sim
-        ok = self.task.finish(log, actions, sim.plant._x, sim.y, sim.cs, self.out)
+        ok = self.task.finish(log, actions, self.sim.loop, self.out)
         if not ok:
             self.failed |= self.out.terminated
-            self._ready = False
+            self._n_failed = int(self.failed.sum())
         return ok
 
     def step(

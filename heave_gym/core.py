@@ -31,7 +31,7 @@ from heave_gym.dynamics import base_frame_acceleration, cylinder_geometry, mass_
 from heave_gym.hydraulics import clamp_pressure, cylinder_rates, spool_rates
 from heave_gym.kinematics import MECH, tool_position_kernel
 from heave_gym.layout import Layout, field
-from heave_gym.sensors import N_NOISE, N_Y, BitGenerator, bit_generator, draw_noise, measure
+from heave_gym.sensors import N_NOISE, N_Y, bit_generator, draw_noise, measure
 from heave_gym.waves import StreamArrays, member_table
 
 STATE = Layout("x", "X", "Plant state", [
@@ -271,56 +271,46 @@ def rk4_tick(
         guard_pressures(x, hyd)
 
 
+class PlantParams(NamedTuple):
+    """The plant's parameter rows, one per environment, and its rates: an argument bundle of
+    the open-loop entry points (passed as a plain tuple, see :mod:`heave_gym._jit`)."""
+
+    mech: np.ndarray  # (N, MECH_SIZE)
+    hyd: np.ndarray  # (N, 3, N_HYD)
+    dt_ctrl: float  # s, the controller tick
+    n_sub: int  # RK4 steps per tick
+
+
 @entry
-def _advance_one(
-    x: np.ndarray,
-    table: np.ndarray,
-    u: np.ndarray,
-    mech: np.ndarray,
-    hyd: np.ndarray,
-    dt_ctrl: float,
-    n_sub: int,
-) -> None:
+def _advance_one(e: int, x: np.ndarray, tables: np.ndarray, u: np.ndarray, plant: tuple) -> None:
+    p = PlantParams(*plant)
     ws = workspace()
+    xe, table, ue, mech, hyd = x[e], tables[e], u[e], p.mech[e], p.hyd[e]
     rows = (hyd[0], hyd[1], hyd[2])
     uk = np.empty(3)
-    for k in range(u.shape[0]):
+    for k in range(ue.shape[0]):
         for i in range(3):
-            uk[i] = u[k, i]
-        rk4_tick(x, table, k, uk, mech, rows, dt_ctrl, n_sub, ws)
+            uk[i] = ue[k, i]
+        rk4_tick(xe, table, k, uk, mech, rows, p.dt_ctrl, p.n_sub, ws)
 
 
 @entry
-def advance_open_loop(
-    x: np.ndarray,
-    tables: np.ndarray,
-    u: np.ndarray,
-    mech: np.ndarray,
-    hyd: np.ndarray,
-    dt_ctrl: float,
-    n_sub: int,
-) -> None:
+def advance_open_loop(x: np.ndarray, tables: np.ndarray, u: np.ndarray, plant: tuple) -> None:
     """Advance a batch in place over ``n = u.shape[1]`` ticks with given valve commands.
 
-    Shapes: x (N, 18); tables (N, n+1, 6); u (N, n, 3); mech (N, MECH_SIZE); hyd (N, 3, N_HYD).
+    Shapes: x (N, 18); tables (N, n+1, 6); u (N, n, 3); ``plant`` a :class:`PlantParams`.
     """
     for e in range(x.shape[0]):
-        _advance_one(x[e], tables[e], u[e], mech[e], hyd[e], dt_ctrl, n_sub)
+        _advance_one(e, x, tables, u, plant)
 
 
 @entry_parallel
 def advance_open_loop_parallel(
-    x: np.ndarray,
-    tables: np.ndarray,
-    u: np.ndarray,
-    mech: np.ndarray,
-    hyd: np.ndarray,
-    dt_ctrl: float,
-    n_sub: int,
+    x: np.ndarray, tables: np.ndarray, u: np.ndarray, plant: tuple
 ) -> None:
     """:func:`advance_open_loop` with the batch spread over threads (the same numbers)."""
-    for e in prange(x.shape[0]):
-        _advance_one(x[e], tables[e], u[e], mech[e], hyd[e], dt_ctrl, n_sub)
+    for e in prange(x.shape[0]):  # prange's index is unsigned: int64 keeps one signature
+        _advance_one(np.int64(e), x, tables, u, plant)
 
 
 # --- closed loop: sensors → classical controller → valves, every controller tick -------------
@@ -375,25 +365,57 @@ def finite(x: np.ndarray) -> bool:
     return acc == 0.0
 
 
+class LoopState(NamedTuple):
+    """What the closed loop advances in place, one row per environment (an argument bundle,
+    passed as a plain tuple: :mod:`heave_gym._jit`)."""
+
+    x: np.ndarray  # (N, NX) plant state
+    ss: np.ndarray  # (N, ·) sensor state (heave_gym.sensors.SENSOR_STATE and the MRU ring)
+    cs: np.ndarray  # (N, N_CS) controller state
+    y: np.ndarray  # (N, N_Y) out: the last sensor vector
+    rngs: np.ndarray  # (N, 4) uint64 sensor-noise generators (heave_gym.sensors.rng_pointers)
+
+
+class LoopParams(NamedTuple):
+    """The closed loop's parameter rows, one per environment, and its rates."""
+
+    mech: np.ndarray  # (N, MECH_SIZE) the plant's mechanics
+    hyd: np.ndarray  # (N, 3, N_HYD) the plant's hydraulics
+    mech_c: np.ndarray  # (N, MECH_SIZE) the controller's nominal model
+    hyd_c: np.ndarray  # (N, 3, N_HYD)
+    sp: np.ndarray  # (N, N_SP) sensors
+    cp: np.ndarray  # (N, N_CP) controller
+    dt_ctrl: float  # s
+    n_sub: int  # RK4 steps per controller tick
+
+
+class LoopInput(NamedTuple):
+    """What drives one call of the closed loop, besides the wave stream."""
+
+    tables: np.ndarray  # (N, n+1, 6) the base at the ticks: filled from the waves, or given
+    res: np.ndarray  # (N, N_RES) the residual, held over the call
+
+
 @entry
 def _closed_loop_one(
-    x: np.ndarray,
-    ss: np.ndarray,
-    cs: np.ndarray,
-    y: np.ndarray,
-    table: np.ndarray,
-    bits: BitGenerator,
-    res: np.ndarray,
-    mech: np.ndarray,
-    hyd: np.ndarray,
-    mech_c: np.ndarray,
-    hyd_c: np.ndarray,
-    sp: np.ndarray,
-    cp: np.ndarray,
-    dt_ctrl: float,
-    n_sub: int,
-    log: np.ndarray,
+    e: int, state: tuple, params: tuple, inputs: tuple, waves: StreamArrays | None, logs: np.ndarray
 ) -> None:
+    """Environment ``e`` of :func:`advance_closed_loop`: its base table, then its ticks."""
+    p, drive, log = LoopParams(*params), LoopInput(*inputs), logs[e]
+    if waves is not None:
+        member_table(waves, e, log.shape[0], drive.tables)
+    s = LoopState(*state)
+    x, ss, cs, y, table = s.x[e], s.ss[e], s.cs[e], s.y[e], drive.tables[e]
+    bits, res = bit_generator(s.rngs, e), drive.res[e]
+    mech, hyd, mech_c, hyd_c, sp, cp = (
+        p.mech[e],
+        p.hyd[e],
+        p.mech_c[e],
+        p.hyd_c[e],
+        p.sp[e],
+        p.cp[e],
+    )
+    dt_ctrl, n_sub = p.dt_ctrl, p.n_sub
     ws = workspace()
     lp = Loop(np.empty(N_Y), np.empty(3), np.empty(3), np.empty(N_NOISE))
     sc = scratch()
@@ -419,97 +441,32 @@ def _closed_loop_one(
     y[:] = yk
 
 
-@tick
-def _period_one(
-    e: int,
-    x: np.ndarray,
-    ss: np.ndarray,
-    cs: np.ndarray,
-    y: np.ndarray,
-    tables: np.ndarray,
-    rngs: np.ndarray,
-    res: np.ndarray,
-    mech: np.ndarray,
-    hyd: np.ndarray,
-    mech_c: np.ndarray,
-    hyd_c: np.ndarray,
-    sp: np.ndarray,
-    cp: np.ndarray,
-    dt_ctrl: float,
-    n_sub: int,
-    log: np.ndarray,
-    waves: StreamArrays | None,
-) -> None:
-    """Environment ``e`` of :func:`advance_closed_loop`: its base table, its loop."""
-    if waves is not None:
-        member_table(waves, e, log.shape[1], tables)
-    _closed_loop_one(x[e], ss[e], cs[e], y[e], tables[e], bit_generator(rngs, e), res[e],
-                     mech[e], hyd[e], mech_c[e], hyd_c[e], sp[e], cp[e], dt_ctrl, n_sub,
-                     log[e])  # fmt: skip
-
-
 @entry
 def advance_closed_loop(
-    x: np.ndarray,
-    ss: np.ndarray,
-    cs: np.ndarray,
-    y: np.ndarray,
-    tables: np.ndarray,
-    rngs: np.ndarray,
-    res: np.ndarray,
-    mech: np.ndarray,
-    hyd: np.ndarray,
-    mech_c: np.ndarray,
-    hyd_c: np.ndarray,
-    sp: np.ndarray,
-    cp: np.ndarray,
-    dt_ctrl: float,
-    n_sub: int,
-    log: np.ndarray,
-    waves: StreamArrays | None,
+    state: tuple, params: tuple, drive: tuple, waves: StreamArrays | None, log: np.ndarray
 ) -> None:
     """Advance a batch in place over ``n = log.shape[1]`` controller ticks, closed loop.
 
     Each tick: the sensors sample the true state and the base at the tick's start
     (:func:`heave_gym.sensors.measure`), the controller computes the valve commands
-    (:func:`heave_gym.controller.controller_tick`, residual ``res`` held over the call), and
+    (:func:`heave_gym.controller.controller_tick`, the residual held over the call), and
     the plant advances ``n_sub`` RK4 steps. A non-finite state stops that environment (the
-    rest of its log is NaN). Shapes (N environments): x (N, 18), ss (N, ·), cs (N, N_CS),
-    y (N, N_Y) the last sensor vector, out; tables (N, n+1, 6) the base at the ticks, filled
-    here from ``waves`` (a :attr:`heave_gym.waves.BaseMotionStream.arrays`, advanced n ticks)
-    or, when None, given; rngs (N, 4) uint64 each environment's sensor-noise generator as
-    :func:`heave_gym.sensors.rng_pointers` (N_NOISE standard normals drawn per tick, the
-    generators advance; each must be a different generator, kept alive by the caller);
-    res (N, N_RES); mech, mech_c
-    (N, MECH_SIZE) plant's and controller's mechanics; hyd, hyd_c (N, 3, N_HYD); sp (N, N_SP);
-    cp (N, N_CP); log (N, n, N_LOG), out.
+    rest of its log is NaN). ``state``, ``params``, ``drive``: a :class:`LoopState`,
+    :class:`LoopParams` and :class:`LoopInput` (shapes there; each environment's noise
+    generator must be a different one, kept alive by the caller: N_NOISE standard normals are
+    drawn per tick and the generators advance). ``waves``: the batch's wave stream
+    (:attr:`heave_gym.waves.BaseMotionStream.arrays`), advanced n ticks into ``drive.tables``,
+    or None when the tables are given (a separate argument: numba's parallel loops take no
+    nested tuples). ``log`` (N, n, N_LOG), out (:data:`LOG_ROW`).
     """
-    for e in range(x.shape[0]):
-        _period_one(e, x, ss, cs, y, tables, rngs, res, mech, hyd, mech_c, hyd_c, sp, cp,
-                    dt_ctrl, n_sub, log, waves)  # fmt: skip
+    for e in range(log.shape[0]):
+        _closed_loop_one(e, state, params, drive, waves, log)
 
 
 @entry_parallel
 def advance_closed_loop_parallel(
-    x: np.ndarray,
-    ss: np.ndarray,
-    cs: np.ndarray,
-    y: np.ndarray,
-    tables: np.ndarray,
-    rngs: np.ndarray,
-    res: np.ndarray,
-    mech: np.ndarray,
-    hyd: np.ndarray,
-    mech_c: np.ndarray,
-    hyd_c: np.ndarray,
-    sp: np.ndarray,
-    cp: np.ndarray,
-    dt_ctrl: float,
-    n_sub: int,
-    log: np.ndarray,
-    waves: StreamArrays | None,
+    state: tuple, params: tuple, drive: tuple, waves: StreamArrays | None, log: np.ndarray
 ) -> None:
     """:func:`advance_closed_loop` with the batch spread over threads (the same numbers)."""
-    for e in prange(x.shape[0]):  # prange's index is unsigned: int64 keeps one signature
-        _period_one(np.int64(e), x, ss, cs, y, tables, rngs, res, mech, hyd, mech_c, hyd_c, sp, cp,
-                    dt_ctrl, n_sub, log, waves)  # fmt: skip
+    for e in prange(log.shape[0]):  # prange's index is unsigned: int64 keeps one signature
+        _closed_loop_one(np.int64(e), state, params, drive, waves, log)

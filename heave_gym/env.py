@@ -216,7 +216,7 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
             return None
         from heave_gym.render import Renderer
 
-        if not self.batch.started[0]:
+        if not self.batch.sim.started[0]:
             raise ResetNeeded("render() before reset(): call reset() first")
         if self._renderer is None:
             self._renderer = Renderer(self.config)

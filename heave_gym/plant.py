@@ -57,7 +57,9 @@ class Plant:
         nominal_hyd = pack_hydraulics(config, self.manipulator.strokes)
         self.mech = self._rows(mech, self.manipulator.mech, "mech")
         self.hyd = self._rows(hyd, nominal_hyd, "hyd")
-        self._x = np.zeros((self.n_envs, core.NX))
+        #: the live (N, NX) state the compiled loops advance in place (the stepping stack's
+        #: one state vector); the accessors below return copies
+        self.x = np.zeros((self.n_envs, core.NX))
 
     def _rows(self, given: np.ndarray | None, nominal: np.ndarray, name: str) -> np.ndarray:
         if given is None:
@@ -74,16 +76,16 @@ class Plant:
     @property
     def state(self) -> np.ndarray:
         """Copy of the (N, 18) state array."""
-        return self._x.copy()
+        return self.x.copy()
 
     def set_state(self, x: np.ndarray) -> None:
         """Replace the whole state (shape (N, 18), finite)."""
         x = np.asarray(x, dtype=np.float64)
-        if x.shape != self._x.shape:
-            raise ValueError(f"x: expected shape {self._x.shape}, got {x.shape}")
+        if x.shape != self.x.shape:
+            raise ValueError(f"x: expected shape {self.x.shape}, got {x.shape}")
         if not np.all(np.isfinite(x)):
             raise ValueError("x: state must be finite")
-        self._x[:] = x
+        self.x[:] = x
 
     def rest_state(self, q: np.ndarray, env: int = 0) -> np.ndarray:
         """State row at rest at joint positions ``q`` on a level base: spools closed and the
@@ -101,9 +103,13 @@ class Plant:
     def reset(self, q: np.ndarray, env: int | None = None) -> None:
         """Put environment ``env`` (all when None) at rest at ``q``."""
         for e in range(self.n_envs) if env is None else (env,):
-            self._x[e] = self.rest_state(q, e)
+            self.x[e] = self.rest_state(q, e)
 
     # --- stepping --------------------------------------------------------------------------
+
+    def params(self) -> core.PlantParams:
+        """The plant's rows and rates, the open-loop kernels' bundle."""
+        return core.PlantParams(self.mech, self.hyd, self.dt_ctrl, self.n_sub)
 
     def advance(self, tables: np.ndarray, u: np.ndarray) -> None:
         """Advance every environment over ``n`` controller ticks with valve commands held per
@@ -116,27 +122,27 @@ class Plant:
         kernel = core.advance_open_loop_parallel if self.n_envs > 1 else core.advance_open_loop
         tables = np.ascontiguousarray(tables, dtype=np.float64)  # one compiled layout only
         u = np.ascontiguousarray(u, dtype=np.float64)
-        kernel(self._x, tables, u, self.mech, self.hyd, self.dt_ctrl, self.n_sub)
+        kernel(self.x, tables, u, tuple(self.params()))
 
     # --- named readouts (copies) -----------------------------------------------------------
 
     def joint_positions(self) -> np.ndarray:
         """q (N, 3): q1, q2 in rad, q3 in m."""
-        return self._x[:, core.X.Q : core.X.Q + 3].copy()
+        return self.x[:, core.X.Q : core.X.Q + 3].copy()
 
     def joint_velocities(self) -> np.ndarray:
         """q̇ (N, 3): rad/s, rad/s, m/s."""
-        return self._x[:, core.X.QD : core.X.QD + 3].copy()
+        return self.x[:, core.X.QD : core.X.QD + 3].copy()
 
     def cylinder_pressures(self) -> np.ndarray:
         """(N, 3, 2) chamber pressures [p_A, p_B] per cylinder, Pa."""
         return np.stack(
-            [self._x[:, core.X.PA : core.X.PA + 3], self._x[:, core.X.PB : core.X.PB + 3]], axis=-1
+            [self.x[:, core.X.PA : core.X.PA + 3], self.x[:, core.X.PB : core.X.PB + 3]], axis=-1
         )
 
     def spool_positions(self) -> np.ndarray:
         """(N, 3) normalised valve spool positions."""
-        return self._x[:, core.X.S : core.X.S + 3].copy()
+        return self.x[:, core.X.S : core.X.S + 3].copy()
 
     def piston_positions(self) -> np.ndarray:
         """(N, 3) piston positions x ∈ [0, stroke], m."""

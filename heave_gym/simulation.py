@@ -26,7 +26,7 @@ from heave_gym.controller import (
 from heave_gym.kinematics import MECH
 from heave_gym.plant import Plant
 from heave_gym.randomize import Draw, apply_draw, draw
-from heave_gym.sensors import N_Y, SS, S, init_sensor_state, pack_sensors, rng_pointers
+from heave_gym.sensors import N_Y, SS, S, Y, init_sensor_state, pack_sensors, rng_pointers
 from heave_gym.waves import BaseMotion, make_base_motion, make_stream
 
 __all__ = ["Simulation", "episode_rngs", "start_episode"]
@@ -85,17 +85,24 @@ class Simulation:
         # each environment's sensor-noise generator, and its pointers the kernel draws through
         self._rngs = [np.random.default_rng(0) for _ in range(n)]
         self._rng_pointers = np.stack([rng_pointers(g) for g in self._rngs])
+        # the closed loop's bundles, built once: none of their arrays is ever reassigned
+        p = self.plant
+        self.loop = core.LoopState(p.x, self.ss, self.cs, self.y, self._rng_pointers)
+        self.params = core.LoopParams(p.mech, p.hyd, self.mech_c, self.hyd_c, self.sp, self.cp,
+                                      self.dt_ctrl, p.n_sub)  # fmt: skip
+        self._loop_args, self._param_args = tuple(self.loop), tuple(self.params)
         self.motions: list[BaseMotion | None] = [None] * n
         self.stream = None
         self._waves = None  # the stream's arrays when the kernel advances it itself
-        self._ready = False  # every environment reset at least once
+        self.started = np.zeros(n, bool)  # which environments have an episode
+        self.ready = False  # every environment has one: run() may be called
         self._tables = np.empty((n, 0, 6))
 
     def __setstate__(self, state: dict) -> None:
         """Unpickled or deep-copied: the generators are new objects, so point the kernel at
         them (the pointers copied along would still name the original's)."""
         self.__dict__.update(state)
-        self._rng_pointers = np.stack([rng_pointers(g) for g in self._rngs])
+        self._rng_pointers[:] = np.stack([rng_pointers(g) for g in self._rngs])  # the bundle's
 
     def _rows(self, given: np.ndarray | None, nominal: np.ndarray, name: str) -> np.ndarray:
         if given is None:
@@ -132,19 +139,23 @@ class Simulation:
             self._rebuild_stream(env, motion)
         else:
             self.stream.reset(env, motion)
-        self._ready = None not in self.motions
+        self.started[env] = True
+        self.ready = bool(self.started.all())
         base0 = motion(0.0)
         self.plant.reset(q0, env)
+        pressures = self.plant.cylinder_pressures()[env]  # (3, 2): p_A, p_B
         xb, yb = self.plant.manipulator.tool_position(q0)
         target = global_tool_position(xb, yb, base0[0], base0[3], self.mech_c[env, MECH.E])
-        p_a = self.plant.state[env, core.X.PA : core.X.PA + 3]
-        cs = init_controller_state(np.array(target), p_a)
-        self.cs[env] = cs
+        self.cs[env] = init_controller_state(np.array(target), pressures[:, 0])
         ss = init_sensor_state(self.sp[env], q0, np.zeros(3), base0)
         self.ss[env] = 0.0
         self.ss[env, : ss.size] = ss
         self.res[env] = 0.0
+        # the sensor vector before the first tick: the exact rest state on a level base
         self.y[env] = 0.0
+        self.y[env, Y.Q : Y.Q + 3] = self.plant.joint_positions()[env]
+        self.y[env, Y.PA : Y.PA + 3] = pressures[:, 0]
+        self.y[env, Y.PB : Y.PB + 3] = pressures[:, 1]
 
     def _stream_fits(self, motion: BaseMotion) -> bool:
         probe = make_stream([motion], self.dt_ctrl)
@@ -170,7 +181,7 @@ class Simulation:
         """Advance every environment ``n_ticks`` controller ticks (default one agent period)
         with the residual ``res`` (N, N_RES) held; returns the tick log (N, n, N_LOG) of
         :mod:`heave_gym.core` (true global tool error, unclipped commands, q)."""
-        if not self._ready:
+        if not self.ready:
             raise RuntimeError("run: reset every environment first")
         n = self.ticks_per_agent if n_ticks is None else int(n_ticks)
         if res is not None:
@@ -182,10 +193,7 @@ class Simulation:
             self.stream.next(n, self._tables)
         log = np.empty((self.n_envs, n, core.N_LOG))
         kernel = core.advance_closed_loop_parallel if self.n_envs > 1 else core.advance_closed_loop
-        p = self.plant
-        kernel(p._x, self.ss, self.cs, self.y, self._tables, self._rng_pointers, self.res,
-               p.mech, p.hyd, self.mech_c, self.hyd_c, self.sp, self.cp, self.dt_ctrl, p.n_sub,
-               log, waves)  # fmt: skip
+        kernel(self._loop_args, self._param_args, (self._tables, self.res), waves, log)
         return log
 
 

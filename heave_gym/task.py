@@ -93,8 +93,9 @@ class Task:
         self.action_space = spaces.Box(-1.0, 1.0, (self.size,), np.float32)
         n_obs = len(observation_names(self.size))
         self.observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, (n_obs,), np.float32)
-        self._norm = self._normalisation(n_obs)
-        self._reward = REWARD.pack(config)
+        offset, inv_scale = self._normalisation(n_obs)
+        self.params = TaskParams(offset, inv_scale, REWARD.pack(config))
+        self._param_args = tuple(self.params)  # what the kernels take (heave_gym._jit)
 
     def _normalisation(self, n_obs: int) -> tuple[np.ndarray, np.ndarray]:
         """(offset, 1/scale) per observation entry: (raw − offset) / scale is O(1)."""
@@ -155,22 +156,17 @@ class Task:
     def observe(self, y: np.ndarray, cs: np.ndarray, prev_action: np.ndarray) -> np.ndarray:
         """Observations (N, n_obs) float32 from sensors ``y``, controller state ``cs`` and the
         previous actions: a fresh array, finite, clipped into the observation space."""
-        obs = np.empty((y.shape[0], self._norm[0].size), np.float32)
-        _observe(y, cs, prev_action, self._norm[0], self._norm[1], obs)
+        obs = np.empty((y.shape[0], self.params.offset.size), np.float32)
+        _observe(y, cs, prev_action, self._param_args, obs)
         return obs
 
     def finish(
-        self,
-        log: np.ndarray,
-        actions: np.ndarray,
-        x: np.ndarray,
-        y: np.ndarray,
-        cs: np.ndarray,
-        out: StepOutput,
+        self, log: np.ndarray, actions: np.ndarray, state: core.LoopState, out: StepOutput
     ) -> bool:
-        """After a period: the step's results into ``out`` in one compiled call; True when
-        no environment failed (every plant state ``x`` (N, 18) finite, every reward within
-        :data:`REWARD_LIMIT`).
+        """After a period: the step's results into ``out`` in one compiled call, from the
+        tick ``log``, the ``actions`` and the loop's ``state`` after the period (its plant
+        state ``x``, sensors ``y`` and controller state ``cs``); True when no environment
+        failed (every plant state finite, every reward within :data:`REWARD_LIMIT`).
 
         Per environment: the reward's terms (rows of ``out.terms`` (3, N): tracking −mean over
         the period's ticks of (‖e‖/e_scale)², action −w_a mean(a²), joint limit
@@ -181,9 +177,15 @@ class Task:
         ``max_steps``. Where it is not: terminated, reward −``failure_penalty``, terms 0, the
         previous observation and tool error kept.
         """
-        return _finish(log, actions, x, y, cs, self._norm[0], self._norm[1], self._reward,
-                       out.prev, out.obs, out.terms, out.reward, out.tool_error, out.steps,
-                       out.time, out.terminated, out.truncated)  # fmt: skip
+        return _finish(log, actions, tuple(state), self._param_args, tuple(out))
+
+
+class TaskParams(NamedTuple):
+    """The observation's normalisation and the reward's parameters (a kernel bundle)."""
+
+    offset: np.ndarray  # (n_obs,) subtracted from the raw observation
+    inv_scale: np.ndarray  # (n_obs,) then multiplied
+    rw: np.ndarray  # (REWARD.size,) REWARD
 
 
 class StepOutput(NamedTuple):
@@ -213,8 +215,7 @@ def _observe_row(
     y: np.ndarray,
     cs: np.ndarray,
     prev: np.ndarray,
-    offset: np.ndarray,
-    inv_scale: np.ndarray,
+    params: TaskParams,
     raw: np.ndarray,
     obs: np.ndarray,
 ) -> None:
@@ -229,6 +230,7 @@ def _observe_row(
         raw[OBS.U + i] = min(max(cs[ctl.CS.U + i], -1.0), 1.0)
     for i in range(prev.size):
         raw[N_OBS + i] = prev[i]
+    offset, inv_scale = params.offset, params.inv_scale
     for i in range(raw.size):
         v = (raw[i] - offset[i]) * inv_scale[i]
         if not np.isfinite(v):
@@ -238,17 +240,13 @@ def _observe_row(
 
 @entry
 def _observe(
-    y: np.ndarray,
-    cs: np.ndarray,
-    prev: np.ndarray,
-    offset: np.ndarray,
-    inv_scale: np.ndarray,
-    obs: np.ndarray,
+    y: np.ndarray, cs: np.ndarray, prev: np.ndarray, params: tuple, obs: np.ndarray
 ) -> None:
-    """Observation rows of N environments."""
+    """Observation rows of N environments (``params``: a :class:`TaskParams`)."""
+    p = TaskParams(*params)
     raw = np.empty(N_OBS + prev.shape[1])
     for e in range(y.shape[0]):
-        _observe_row(y[e], cs[e], prev[e], offset, inv_scale, raw, obs[e])
+        _observe_row(y[e], cs[e], prev[e], p, raw, obs[e])
 
 
 @kernel
@@ -274,26 +272,13 @@ def _reward_row(log: np.ndarray, a: np.ndarray, rw: np.ndarray) -> tuple[float, 
 
 
 @entry
-def _finish(
-    log: np.ndarray,
-    a: np.ndarray,
-    x: np.ndarray,
-    y: np.ndarray,
-    cs: np.ndarray,
-    offset: np.ndarray,
-    inv_scale: np.ndarray,
-    rw: np.ndarray,
-    prev: np.ndarray,
-    obs: np.ndarray,
-    terms: np.ndarray,
-    reward: np.ndarray,
-    tool_error: np.ndarray,
-    steps: np.ndarray,
-    time: np.ndarray,
-    terminated: np.ndarray,
-    truncated: np.ndarray,
-) -> bool:
-    """:meth:`Task.finish` for N environments."""
+def _finish(log: np.ndarray, a: np.ndarray, state: tuple, params: tuple, out: tuple) -> bool:
+    """:meth:`Task.finish` for N environments (bundles: a :class:`heave_gym.core.LoopState`, a
+    :class:`TaskParams` and a :class:`StepOutput`)."""
+    loop, p, o = core.LoopState(*state), TaskParams(*params), StepOutput(*out)
+    x, y, cs, rw = loop.x, loop.y, loop.cs, p.rw
+    prev, obs, terms, reward, tool_error = o.prev, o.obs, o.terms, o.reward, o.tool_error
+    steps, time, terminated, truncated = o.steps, o.time, o.terminated, o.truncated
     raw = np.empty(N_OBS + prev.shape[1])
     n_ticks = log.shape[1]
     all_ok = True
@@ -312,7 +297,7 @@ def _finish(
         if ok:
             terms[0, e], terms[1, e], terms[2, e] = tracking, action, margin
             reward[e] = tracking + action + margin
-            _observe_row(y[e], cs[e], prev[e], offset, inv_scale, raw, obs[e])
+            _observe_row(y[e], cs[e], prev[e], p, raw, obs[e])
             tool_error[e, 0] = log[e, n_ticks - 1, core.LOG.E]
             tool_error[e, 1] = log[e, n_ticks - 1, core.LOG.E + 1]
             truncated[e] = steps[e] >= rw[RW.MAX_STEPS]

@@ -195,7 +195,7 @@ def test_truncation_at_the_episode_duration() -> None:
 def test_numerical_failure_terminates_without_nan() -> None:
     env = HeaveCompEnv()
     _obs0, _ = env.reset(seed=0)
-    env.batch.sim.plant._x[0, core.X.PA] = np.inf  # a diverged integrator
+    env.batch.sim.plant.x[0, core.X.PA] = np.inf  # a diverged integrator
     obs, r, term, trunc, info = env.step(np.zeros(3))
     assert term and not trunc and "failure" in info
     assert np.all(np.isfinite(obs)) and np.isfinite(r) and np.all(np.isfinite(info["tool_error"]))
