@@ -35,10 +35,11 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from heave_gym import __version__
+from heave_gym import __version__, evaluation
 from heave_gym.config import Config, parse_yaml, read_text
-from heave_gym.evaluation import episode_steps, evaluate_policy, split_seeds
+from heave_gym.evaluation import Episode, episode_steps, split_seeds
 from heave_gym.io import write_atomic, write_json, write_text
+from heave_gym.results import Run, aggregate, summary_markdown, write_summary
 from heave_gym.task import N_OBS
 
 __all__ = ["ALGOS", "ModelError", "load_hyperparams", "load_model", "train"]
@@ -293,8 +294,8 @@ def validation_rms(model: Any, env_kwargs: dict, n_seeds: int, duration: float =
     config = make_config(None, {})
     kwargs = {k: v for k, v in env_kwargs.items() if k != "sea_state"}
     seeds = split_seeds("validation", n_seeds)
-    results = evaluate_policy(config, policy_fn(model), "moderate", seeds, duration=duration,
-                              **kwargs)  # fmt: skip
+    episodes = [Episode("moderate", s) for s in seeds]
+    results = evaluation.evaluate(config, episodes, policy_fn(model), duration=duration, **kwargs)
     return float(np.mean([r.metrics["rms_e"] for r in results]))
 
 
@@ -485,7 +486,6 @@ def evaluate(
     writes summary.json, summary.md and plots into ``out``. ``progress``: a bar of
     environment steps on stderr."""
     from heave_gym import plots
-    from heave_gym.benchmark import Run, aggregate, summary_markdown, write_summary
     from heave_gym.env import make_config
 
     config = make_config(None, {})
@@ -495,8 +495,8 @@ def evaluate(
     kwargs = _trained_env_kwargs(model_path, env_overrides)
     check_fit(model_path, model, config, kwargs)
     plant = {k: kwargs[k] for k in ("randomize",) if k in kwargs}  # the same plants for all
-    agents: dict[str, tuple[Callable[[np.ndarray], np.ndarray], dict[str, Any]]] = {
-        "classical": (_zeros, {**plant, "residual_mode": kwargs.get("residual_mode")}),
+    agents: dict[str, tuple[Callable[[np.ndarray], np.ndarray] | None, dict[str, Any]]] = {
+        "classical": (None, {**plant, "residual_mode": kwargs.get("residual_mode")}),
         "residual": (policy_fn(model), kwargs),
         "passive": (_zeros, {**plant, "residual_mode": "valve", "classical": False}),
     }
@@ -514,8 +514,9 @@ def evaluate(
         for preset in presets:
             traces[preset] = {}
             for name, (policy, kw) in agents.items():
-                results = evaluate_policy(config, policy, preset, seeds, duration=duration,
-                                          keep_trace=True, tick=bar.update, **kw)  # fmt: skip
+                episodes = [Episode(preset, s) for s in seeds]
+                results = evaluation.evaluate(config, episodes, policy, duration=duration,
+                                              keep_trace=True, tick=bar.update, **kw)  # fmt: skip
                 for res in results:
                     key = Run("eval", preset, name, res.episode.seed).key
                     records[key] = {"metrics": res.metrics}

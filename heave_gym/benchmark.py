@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import multiprocessing
 import os
 import threading
@@ -34,27 +33,14 @@ from heave_gym import __version__
 from heave_gym._jit import quiet_compile_notice
 from heave_gym.config import Config, load_config
 from heave_gym.controller import ABLATIONS, pack_controller
-from heave_gym.evaluation import Episode, rollout
-from heave_gym.io import write_atomic, write_json, write_text
-from heave_gym.metrics import METRICS, compensation_ratio, mean_ci
+from heave_gym.evaluation import Episode, evaluate
+from heave_gym.io import write_atomic, write_json
+from heave_gym.metrics import METRICS
+from heave_gym.results import Run
 
-__all__ = ["Job", "Run", "aggregate", "run_sweep", "summary_markdown"]
+__all__ = ["Job", "load_trace", "run_sweep"]
 
 CHUNK = 8  # runs per work unit: a batch of environments in one compiled call
-
-
-@dataclass(frozen=True)
-class Run:
-    """One episode of a sweep; ``cell`` names the parameter overrides it runs under."""
-
-    cell: str
-    preset: str
-    controller: str
-    seed: int
-
-    @property
-    def key(self) -> str:
-        return f"{self.cell}/{self.preset}/{self.controller}/seed_{self.seed:06d}"
 
 
 @dataclass(frozen=True)
@@ -107,7 +93,7 @@ def _work(
     config = load_config(config_path, overrides=job.overrides or None)
     episodes = [_episode(config, run) for run in job.runs]
     keep = any(run.key in traces for run in job.runs)
-    results = rollout(config, episodes, duration=duration, keep_trace=keep)
+    results = evaluate(config, episodes, duration=duration, keep_trace=keep)
     return [
         (run, res.metrics, res.trace if run.key in traces else None)
         for run, res in zip(job.runs, results, strict=True)
@@ -246,76 +232,3 @@ def load_trace(out: Path, run: Run) -> np.ndarray:
     """The agent-rate trace of a run (:data:`heave_gym.evaluation.TRACE_NAMES`)."""
     with open(_trace_path(out, run), "rb") as handle:
         return np.load(handle, allow_pickle=False)
-
-
-def aggregate(
-    records: dict[str, dict[str, Any]],
-    cell: str,
-    presets: Sequence[str],
-    controllers: Sequence[str],
-    seeds: Sequence[int],
-) -> dict[str, dict[str, dict[str, dict[str, Any]]]]:
-    """preset → controller → metric → {"mean", "ci", "values"} over seeds; the ratio is per
-    seed against the passive run on the same waves."""
-    out: dict[str, dict[str, dict[str, dict[str, Any]]]] = {}
-    for preset in presets:
-        passive = [records[Run(cell, preset, "passive", s).key]["metrics"]["rms_e"] for s in seeds]
-        table: dict[str, dict[str, dict[str, Any]]] = {}
-        for controller in controllers:
-            ms = [records[Run(cell, preset, controller, s).key]["metrics"] for s in seeds]
-            values = {m: [r[m] for r in ms] for m in METRICS if m != "ratio"}
-            if controller != "passive":
-                values["ratio"] = [compensation_ratio(r["rms_e"], p)
-                                   for r, p in zip(ms, passive, strict=True)]  # fmt: skip
-            table[controller] = {}
-            for m, v in values.items():
-                mean, ci = mean_ci(v)
-                table[controller][m] = {"mean": mean, "ci": ci, "values": v}
-        out[preset] = table
-    return out
-
-
-_COLUMNS = (("RMS‖e‖ (mm)", "rms_e", 2), ("RMS e_x (mm)", "rms_ex", 2),
-            ("RMS e_y (mm)", "rms_ey", 2), ("p95 ‖e‖ (mm)", "p95_e", 2),
-            ("max ‖e‖ (mm)", "max_e", 2), ("ratio", "ratio", 3),
-            ("min margin", "min_margin", 3), ("valve sat.", "saturation", 3))  # fmt: skip
-
-
-def _cell(stat: dict[str, Any] | None, digits: int) -> str:
-    if stat is None:
-        return "–"
-    ci = stat["ci"]
-    half = "" if ci is None or not math.isfinite(ci) else f" ± {ci:.{digits}f}"
-    return f"{stat['mean']:.{digits}f}{half}"
-
-
-def summary_markdown(results: dict[str, Any], n_seeds: int, duration: float) -> str:
-    """One Markdown table per sea state: mean ± 95 % CI over the seeds."""
-    seeds = f"{n_seeds} held-out wave seed{'' if n_seeds == 1 else 's'}"
-    lines = [f"Mean ± 95 % confidence half-width over {seeds}, "
-             f"{duration:g} s episodes, metrics after the ramp-in.", ""]  # fmt: skip
-    for preset, table in results.items():
-        header = "| controller | " + " | ".join(c[0] for c in _COLUMNS) + " |"
-        lines += [f"### {preset}", "", header, "|---|" + "---|" * len(_COLUMNS)]
-        for controller, stats in table.items():
-            cells = [_cell(stats.get(key), digits) for _, key, digits in _COLUMNS]
-            lines.append(f"| {controller} | " + " | ".join(cells) + " |")
-        lines.append("")
-    return "\n".join(lines)
-
-
-def write_summary(out: Path, summary: dict[str, Any], markdown: str) -> None:
-    """``summary.json`` and ``summary.md`` in ``out``, atomically."""
-    write_json(out / "summary.json", _finite(summary))
-    write_text(out / "summary.md", markdown)
-
-
-def _finite(node: Any) -> Any:
-    """NaN → None, so the JSON is valid."""
-    if isinstance(node, dict):
-        return {k: _finite(v) for k, v in node.items()}
-    if isinstance(node, list | tuple):
-        return [_finite(v) for v in node]
-    if isinstance(node, float) and not math.isfinite(node):
-        return None
-    return node

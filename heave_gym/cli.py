@@ -390,7 +390,8 @@ def _add_benchmark(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_benchmark(args: argparse.Namespace) -> int:
-    from heave_gym.benchmark import Run, aggregate, run_sweep, summary_markdown, write_summary
+    from heave_gym.benchmark import run_sweep
+    from heave_gym.results import Run, aggregate, summary_markdown, write_summary
 
     config, overrides = _checked_overrides(args)
     compile_notice(parallel=True)
@@ -431,7 +432,8 @@ def _benchmark_plots(
     summary: dict,
 ) -> None:
     from heave_gym import plots
-    from heave_gym.benchmark import Run, load_trace
+    from heave_gym.benchmark import load_trace
+    from heave_gym.results import Run
 
     man = config.manipulator
     for preset in presets:
@@ -490,7 +492,8 @@ def _cell_overrides(hs: float, t1: float, envelope: str, base: dict) -> dict[str
 
 def _cmd_operability(args: argparse.Namespace) -> int:
     from heave_gym import plots
-    from heave_gym.benchmark import Run, aggregate, run_sweep, write_summary
+    from heave_gym.benchmark import run_sweep
+    from heave_gym.results import Run, aggregate, write_summary
 
     config, overrides = _checked_overrides(args)
     seeds = split_seeds("test", args.seeds)

@@ -1,10 +1,13 @@
-"""Episodes of the classical controller (or a variant) on seeded waves, batched, with metrics.
+"""The one evaluation path: policies on seeded episodes over the batched engine, with metrics.
 
-The benchmark (baselines/), the gain search (scripts/tune_controller.py) and the tests run
-their episodes here. An episode is fixed by its sea-state preset, its wave seed and its
-controller rows: :func:`heave_gym.simulation.episode_rngs` derives the wave and sensor-noise
-generators from the seed alone, so an episode gives the same numbers in any batch, any worker
-and any process.
+:func:`evaluate` runs every evaluation of the project: the benchmark's controllers and
+ablations, the passive case, the gain search (scripts/tune_controller.py) and any
+stable-baselines3 model (:mod:`heave_gym.agents`). A policy maps a batch of observations to
+actions on top of a controller; ``None`` is the controller alone (a zero residual). An
+episode is fixed by its sea-state preset, its wave seed and its controller rows:
+:func:`heave_gym.simulation.episode_rngs` derives the wave and sensor-noise generators from
+the seed alone, so an episode gives the same numbers in any batch, any worker and any
+process.
 """
 
 from __future__ import annotations
@@ -18,8 +21,8 @@ import numpy as np
 from heave_gym import core
 from heave_gym.batch import EnvBatch
 from heave_gym.config import Config
+from heave_gym.controller import pack_controller
 from heave_gym.metrics import HeaveResponse, error_metrics, heave_response, joint_margin
-from heave_gym.plant import Plant
 from heave_gym.simulation import Simulation, start_episode
 
 __all__ = [
@@ -28,8 +31,7 @@ __all__ = [
     "EpisodeResult",
     "Recorder",
     "episode_steps",
-    "evaluate_policy",
-    "rollout",
+    "evaluate",
     "sinusoid_response",
     "split_seeds",
 ]
@@ -73,11 +75,12 @@ def episode_steps(config: Config, duration: float | None) -> int:
 
 @dataclass(frozen=True)
 class Episode:
-    """One run: sea-state ``preset``, wave ``seed``, packed controller ``cp`` (N_CP,)."""
+    """One run: sea-state ``preset``, wave ``seed``, packed controller ``cp`` (N_CP,; None:
+    the configuration's controller)."""
 
     preset: str
     seed: int
-    cp: np.ndarray
+    cp: np.ndarray | None = None
     label: str = ""
 
 
@@ -130,88 +133,79 @@ class Recorder:
         return out
 
 
+Policy = Callable[[np.ndarray], np.ndarray]  #: observations (N, n_obs) → actions (N, n_act)
+
+
 def _batch(
     config: Config,
     episodes: Sequence[Episode],
+    policy: Policy | None,
     n_steps: int,
     keep_trace: bool,
     tick: Callable[[int], None] | None,
-    plant: Config | None,
+    env_kwargs: dict[str, Any],
 ) -> list[EpisodeResult]:
+    """One batch of ``episodes`` in one :class:`~heave_gym.batch.EnvBatch`."""
     n = len(episodes)
-    rows = {}
-    if plant is not None:
-        nominal = Plant(plant, 1)
-        rows = {
-            "plant_mech": np.repeat(nominal.mech, n, 0),
-            "plant_hyd": np.repeat(nominal.hyd, n, 0),
-        }
-    sim = Simulation(config, n, cp=np.stack([ep.cp for ep in episodes]), **rows)
+    cps = [ep.cp for ep in episodes]
+    cp = (
+        None
+        if all(c is None for c in cps)
+        else np.stack([pack_controller(config) if c is None else c for c in cps])
+    )
+    batch = EnvBatch(config, n, controller_rows=cp, **env_kwargs)
+    unused = np.random.default_rng(0)  # the options fix every episode
     for i, ep in enumerate(episodes):
-        start_episode(sim, i, ep.seed, ep.preset)
-    rec = Recorder(config, n, n_steps, sim.ticks_per_agent, keep_trace)
-    for k in range(n_steps):
-        rec.record(k, sim.run(), sim)
-        if tick is not None:
-            tick(n)
-    return [EpisodeResult(ep, rec.metrics(i), rec.trace[i]) for i, ep in enumerate(episodes)]
-
-
-def evaluate_policy(
-    config: Config,
-    policy: Callable[[np.ndarray], np.ndarray],
-    preset: str,
-    seeds: Sequence[int],
-    *,
-    duration: float | None = None,
-    keep_trace: bool = False,
-    tick: Callable[[int], None] | None = None,
-    **env_kwargs: Any,
-) -> list[EpisodeResult]:
-    """Episodes of ``policy`` (observations (N, n_obs) → actions (N, n_act)) in the
-    environment on sea state ``preset`` and wave ``seeds``, all in one batch, with the
-    metrics of :func:`rollout` (``env_kwargs``: residual_mode, classical, randomize, ...).
-    A zero policy gives the classical controller's numbers exactly. ``tick(n)`` is called
-    after every agent step of the n environments (progress)."""
-    n_steps = episode_steps(config, duration)
-    batch = EnvBatch(config, len(seeds), **env_kwargs)
-    unused = np.random.default_rng(0)  # the options fix every seed
-    for i, seed in enumerate(seeds):
-        batch.reset_env(i, unused, {"wave_seed": int(seed), "sea_state": preset})
-    rec = Recorder(config, len(seeds), n_steps, batch.sim.ticks_per_agent, keep_trace)
+        batch.reset_env(i, unused, {"wave_seed": int(ep.seed), "sea_state": ep.preset})
+    rec = Recorder(config, n, n_steps, batch.sim.ticks_per_agent, keep_trace)
+    zero = np.zeros((n, batch.task.size))
     obs = batch.obs.copy()
     for k in range(n_steps):
-        obs, *_ = batch.step(np.asarray(policy(obs), dtype=np.float64).reshape(len(seeds), -1))
+        actions = zero if policy is None else np.asarray(policy(obs), dtype=np.float64)
+        obs, *_ = batch.step(actions.reshape(n, -1))
         rec.record(k, batch.last_log, batch.sim)
         if tick is not None:
-            tick(len(seeds))
-    cp = batch.sim.cp[0]
-    return [EpisodeResult(Episode(preset, int(s), cp), rec.metrics(i), rec.trace[i])
-            for i, s in enumerate(seeds)]  # fmt: skip
+            tick(n)
+    return [EpisodeResult(ep if ep.cp is not None else Episode(ep.preset, ep.seed,
+                                                                batch.sim.cp[i], ep.label),
+                          rec.metrics(i), rec.trace[i])
+            for i, ep in enumerate(episodes)]  # fmt: skip
 
 
-def rollout(
+def evaluate(
     config: Config,
     episodes: Sequence[Episode],
+    policy: Policy | None = None,
     *,
     duration: float | None = None,
     batch: int = 64,
     keep_trace: bool = False,
     tick: Callable[[int], None] | None = None,
     plant: Config | None = None,
+    randomize: bool = False,
+    **env_kwargs: Any,
 ) -> list[EpisodeResult]:
-    """Run ``episodes`` (in batches of ``batch`` environments) for ``duration`` seconds
-    (default ``sim.episode_duration``); metrics after the ramp-in (``waves.ramp_time``).
+    """Run ``episodes`` under ``policy`` (None: the controller alone, a zero residual), in
+    batches of ``batch`` environments, for ``duration`` s (default ``sim.episode_duration``);
+    metrics after the ramp-in (``waves.ramp_time``), in the episodes' order.
 
-    ``tick(n)`` is called after every agent step of a batch of n environments (progress).
-    ``plant``: the plant's parameters when they differ from the controller's nominal model
-    ``config`` (mechanics and hydraulics; waves, sensors and rates come from ``config``).
+    ``env_kwargs`` are the environment's (residual_mode, residual_scale, classical); with no
+    policy the controller runs alone (``classical`` True). ``randomize``: domain
+    randomisation of each episode's plant (seeded by the episode). ``plant``: the plant's
+    parameters when they differ from the controller's nominal model ``config`` (mechanics and
+    hydraulics; waves, sensors and rates come from ``config``). ``tick(n)`` is called after
+    every agent step of a batch of n environments (progress).
     """
     n_steps = episode_steps(config, duration)
+    if policy is None:
+        env_kwargs = {**env_kwargs, "classical": True}
+    if plant is not None:
+        env_kwargs["plant"] = plant
     results: list[EpisodeResult] = []
     for start in range(0, len(episodes), batch):
         chunk = episodes[start : start + batch]
-        results += _batch(config, chunk, n_steps, keep_trace, tick, plant)
+        results += _batch(config, chunk, policy, n_steps, keep_trace, tick,
+                          {**env_kwargs, "randomize": randomize})  # fmt: skip
     return results
 
 

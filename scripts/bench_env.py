@@ -1,6 +1,6 @@
 """Speed of HeaveComp-v0 beside Gymnasium's Reacher-v5 (MuJoCo), measured in one process.
 
-    python scripts/bench_env.py [--steps N] [--repeats R]
+    python scripts/bench_env.py [--steps N] [--repeats R] [--against OTHER_CHECKOUT]
 
 Prints steps per second and real-time factor (simulated s per wall s) of
 ``gym.make("HeaveComp-v0")`` stepped with zero action, of the vectorized env
@@ -12,14 +12,23 @@ repeats interleave the candidates, so each pair is timed within about 0.1 s and 
 hits both alike). The control's ratio, two threads over one, is what the second core gave
 during the run. Each timing is about ``--steps`` env-steps. Needs the ``bench`` extra
 (``pip install -e ".[bench]"``) for MuJoCo; without it the Reacher rows are skipped.
+
+``--against OTHER_CHECKOUT`` compares two versions of heave-gym instead (a refactor must not
+slow the env down): the HeaveComp-v0 rows run in two worker processes, one importing this
+checkout and one the other (e.g. ``git worktree add /tmp/before HEAD~1``), timed in
+alternation, and the script prints each one's median and the ratios this / other, of the
+medians and paired per repeat.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import subprocess
+import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import gymnasium as gym
 import numba
@@ -72,13 +81,80 @@ def candidates() -> dict[str, Candidate]:
     return out
 
 
+#: a worker of ``--against``: builds the HeaveComp-v0 rows, then times "name steps" lines
+WORKER = r"""
+import sys, time, numba, numpy as np, gymnasium as gym
+import heave_gym
+cores = numba.config.NUMBA_NUM_THREADS
+envs = {"single": gym.make("HeaveComp-v0")}
+for n in (16, 64):
+    envs[f"vector N = {n}"] = gym.make_vec("HeaveComp-v0", num_envs=n,
+                                           vectorization_mode="vector_entry_point")
+zero = {k: np.zeros(e.action_space.shape, e.action_space.dtype) for k, e in envs.items()}
+for e in envs.values():
+    e.reset(seed=0)
+def run(name, n):
+    env = envs[name]
+    for _ in range(n):
+        _, _, term, trunc, _ = env.step(zero[name])
+        if name == "single" and (term or trunc):
+            env.reset()
+for name in envs:
+    run(name, 50)
+print(heave_gym.__file__, flush=True)
+for line in sys.stdin:
+    name, n = line.rsplit(" ", 1)
+    start = time.perf_counter()
+    run(name, int(n))
+    print((time.perf_counter() - start) / int(n), flush=True)
+"""
+
+
+def _worker(tree: Path) -> subprocess.Popen:
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    proc = subprocess.Popen([sys.executable, "-c", WORKER], cwd=tree, env=env, text=True,
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE)  # fmt: skip
+    print(f"worker {tree}: {proc.stdout.readline().strip()}")
+    return proc
+
+
+def compare(other: Path, steps: int, repeats: int) -> None:
+    """The HeaveComp-v0 rows of this checkout against ``other``'s, interleaved."""
+    here = Path(__file__).resolve().parents[1]
+    workers = {"this": _worker(here), "other": _worker(other.resolve())}
+    names = {"single": 1, "vector N = 16": 16, "vector N = 64": 64}
+    times = {(w, n): [] for w in workers for n in names}
+    for name, n_envs in names.items():  # one row at a time: no spinning threads of the other
+        for r in range(repeats):
+            order = list(workers) if r % 2 == 0 else list(workers)[::-1]
+            for w in order:
+                workers[w].stdin.write(f"{name} {max(20, round(steps / n_envs))}\n")
+                workers[w].stdin.flush()
+                times[(w, name)].append(float(workers[w].stdout.readline()))
+    head = f"{'env':16s} {'this us/step':>13s} {'other us/step':>14s} {'ratio':>6s} {'paired':>7s}"
+    print("\n" + head)
+    for name in names:
+        a, b = times[("this", name)], times[("other", name)]
+        paired = np.median([x / y for x, y in zip(a, b, strict=True)])
+        print(f"{name:16s} {1e6 * np.median(a):13.1f} {1e6 * np.median(b):14.1f} "
+              f"{np.median(a) / np.median(b):6.3f} {paired:7.3f}")  # fmt: skip
+    print("(ratio: time per step, this / other; below 1 is faster)")
+    for proc in workers.values():
+        proc.stdin.close()
+        proc.wait()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=1000, help="env-steps per timing (about)")
     parser.add_argument("--repeats", type=int, default=15, help="interleaved repeats")
+    parser.add_argument("--against", type=Path, help="another checkout of heave-gym to compare")
     args = parser.parse_args()
     print(f"{os.cpu_count()} CPUs, numba {numba.__version__} with {numba.get_num_threads()} "
           f"threads, load {os.getloadavg()[0]:.2f}")  # fmt: skip
+    if args.against is not None:
+        compare(args.against, args.steps, args.repeats)
+        return
     envs = candidates()
     runs = {name: stepper(env, threads) for name, (env, _, _, threads) in envs.items()}
     steps = {name: max(20, round(args.steps / n)) for name, (_, n, *_) in envs.items()}

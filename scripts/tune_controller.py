@@ -48,7 +48,7 @@ from tqdm import tqdm
 import heave_gym
 from heave_gym import core
 from heave_gym.controller import CS, pack_controller
-from heave_gym.evaluation import Episode, rollout, split_seeds
+from heave_gym.evaluation import Episode, evaluate, split_seeds
 from heave_gym.hydraulics import HYD
 from heave_gym.io import write_json, write_text
 from heave_gym.plant import Plant
@@ -166,7 +166,7 @@ def score(
               bar_format=fmt) as bar:  # fmt: skip
         tick = _ticker(bar, config, duration)
         per_plant = [
-            rollout(config, episodes, duration=duration, plant=p, tick=tick) for p in plants
+            evaluate(config, episodes, duration=duration, plant=p, tick=tick) for p in plants
         ]
     rows = []
     for i, c in enumerate(cands):

@@ -10,8 +10,9 @@ import pytest
 
 from heave_gym import benchmark as bm
 from heave_gym.cli import main
+from heave_gym.results import Run
 
-RUNS = [bm.Run("default", "moderate", c, s) for c in ("classical", "passive") for s in (0, 1)]
+RUNS = [Run("default", "moderate", c, s) for c in ("classical", "passive") for s in (0, 1)]
 DURATION = 6.0  # 1 s after the 5 s ramp-in
 
 

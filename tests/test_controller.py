@@ -17,7 +17,7 @@ import pytest
 import heave_gym
 from heave_gym import controller as ctl
 from heave_gym import core
-from heave_gym.evaluation import Episode, rollout, split_seeds
+from heave_gym.evaluation import Episode, evaluate, split_seeds
 from heave_gym.metrics import compensation_ratio
 from heave_gym.simulation import Simulation, episode_rngs
 from heave_gym.waves import make_base_motion
@@ -257,7 +257,7 @@ def closed_loop(preset: str, names: list[str], seeds: list[int], duration: float
     cps = {n: ctl.pack_controller(heave_gym.load_config(overrides=ctl.ABLATIONS[n])) for n in names}
     eps = [Episode(preset, s, cps[n], n) for n in names for s in seeds]
     out: dict[str, list[dict]] = {n: [] for n in names}
-    for r in rollout(CFG, eps, duration=duration):
+    for r in evaluate(CFG, eps, duration=duration):
         out[r.episode.label].append(r.metrics)
     return out
 
@@ -304,15 +304,15 @@ def test_batch_equals_single_runs() -> None:
     np.testing.assert_array_equal(logs[0], np.concatenate(logs[1:], axis=0))
 
 
-def test_rollout_runs_the_plant_it_is_given() -> None:
+def test_evaluate_runs_the_plant_it_is_given() -> None:
     """A plant differing from the controller's nominal model changes the numbers (the
     controller keeps its nominal rows)."""
     cp = ctl.pack_controller(CFG)
     ep = [Episode("moderate", 0, cp)]
     heavy = heave_gym.load_config(overrides={"manipulator.m_payload": 30.0})
-    nominal = rollout(CFG, ep, duration=6.0)[0].metrics
-    same = rollout(CFG, ep, duration=6.0, plant=CFG)[0].metrics
-    other = rollout(CFG, ep, duration=6.0, plant=heavy)[0].metrics
+    nominal = evaluate(CFG, ep, duration=6.0)[0].metrics
+    same = evaluate(CFG, ep, duration=6.0, plant=CFG)[0].metrics
+    other = evaluate(CFG, ep, duration=6.0, plant=heavy)[0].metrics
     assert same == nominal and other["rms_e"] != nominal["rms_e"]
 
 

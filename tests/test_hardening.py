@@ -29,6 +29,7 @@ from heave_gym import agents
 from heave_gym import benchmark as bm
 from heave_gym.cli import main
 from heave_gym.config import ConfigError, load_config
+from heave_gym.results import Run
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "agents" / "models" / "sac_residual" / "best_model.zip"
@@ -202,7 +203,7 @@ def test_each_algorithm_trains_into_a_folder_of_its_own() -> None:
 
 # --- results ---------------------------------------------------------------------------------
 
-RUNS = [bm.Run("default", "moderate", c, 0) for c in ("classical", "passive")]
+RUNS = [Run("default", "moderate", c, 0) for c in ("classical", "passive")]
 
 
 def _sweep(out: Path, config: str | None = None) -> dict:

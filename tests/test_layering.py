@@ -14,7 +14,8 @@ PACKAGE = Path(heave_gym.__file__).resolve().parent
 #: compiled code and what it may lean on: itself, the parameter file and the base-motion tables
 COMPILED_MAY_IMPORT = {"_jit", "layout", "kinematics", "dynamics", "hydraulics", "sensors",
                        "controller", "core", "task", "config", "waves"}  # fmt: skip
-TOOLS = {"metrics", "evaluation", "benchmark", "agents", "plots", "io", "cli"}
+TOOLS = {"metrics", "evaluation", "results", "benchmark", "agents", "plots", "io", "cli"}
+ROOT = PACKAGE.parent
 BELOW_TOOLS = {"env", "vector", "sb3", "render", "plant", "simulation", "batch", "randomize"}
 
 
@@ -65,3 +66,58 @@ def test_importing_the_package_and_its_envs_loads_no_rl_framework() -> None:
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=300, check=True)  # fmt: skip
     assert done.stdout.strip() == "[]"
+
+
+def _calls(path: Path) -> set[str]:
+    """Names of the functions ``path`` calls (``f(...)`` and ``module.f(...)``)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call):
+            f = node.func
+            names.add(f.attr if isinstance(f, ast.Attribute) else getattr(f, "id", ""))
+    return names
+
+
+def test_one_evaluation_path() -> None:
+    """The benchmark, the gain search and the agents' evaluation all run their episodes
+    through heave_gym.evaluation.evaluate; nothing else steps an evaluation, and the agents
+    do not borrow from the benchmark."""
+    import heave_gym.evaluation as ev
+
+    public = {n for n in dir(ev) if callable(getattr(ev, n)) and not n.startswith("_")}
+    assert {"rollout", "evaluate_policy"}.isdisjoint(public)
+    for path in (PACKAGE / "benchmark.py", PACKAGE / "agents.py",
+                 ROOT / "scripts" / "tune_controller.py"):  # fmt: skip
+        assert "evaluate" in _calls(path), f"{path.name} does not call evaluation.evaluate"
+    assert "benchmark" not in _imports("agents")
+
+
+def _entry_points() -> dict[str, ast.FunctionDef]:
+    """The compiled entry points (``@entry``, ``@entry_parallel``) of the package, by name."""
+    found = {}
+    for module in sorted(_compiled()):
+        tree = ast.parse((PACKAGE / f"{module}.py").read_text(encoding="utf-8"))
+        for node in tree.body:
+            if isinstance(node, ast.FunctionDef) and any(
+                getattr(d, "id", "") in ("entry", "entry_parallel") for d in node.decorator_list
+            ):
+                found[f"{module}.{node.name}"] = node
+    return found
+
+
+def test_entry_points_take_bundles_of_at_most_six_arguments() -> None:
+    entries = _entry_points()
+    assert "core.advance_closed_loop" in entries and "task._finish" in entries
+    for name, node in entries.items():
+        n = len(node.args.args)
+        assert n <= 6, f"{name} takes {n} arguments: bundle them (heave_gym._jit)"
+
+
+def test_serial_and_parallel_entry_points_share_one_argument_list() -> None:
+    entries = _entry_points()
+    pairs = [(n, n + "_parallel") for n in entries if n + "_parallel" in entries]
+    assert pairs
+    for serial, parallel in pairs:
+        a, b = entries[serial].args, entries[parallel].args
+        assert ast.dump(a) == ast.dump(b), f"{serial} and {parallel} differ in their arguments"
