@@ -42,20 +42,21 @@ from numba.core import caching
 
 PACKAGE = Path(__file__).resolve().parent
 #: a module defines compiled functions when a line starts with one of the decorators below
-_COMPILED = re.compile(rb"^@(kernel|tick|entry|entry_parallel)\b", re.M)
+#: or with numba's own ``@njit`` (the wave-stream kernels)
+_COMPILED = re.compile(rb"^@(kernel|tick|entry|entry_parallel|njit)\b", re.M)
 #: modules compiled code depends on without defining any: these decorators, the row layouts
 _ALWAYS = ("_jit.py", "layout.py")
 
 
 def package_stamp(package: Path = PACKAGE) -> str:
-    """SHA-256 over the names and bytes of the modules of ``package`` that define compiled
-    functions, and of ``_jit.py`` and ``layout.py`` (the index constants of the packed rows):
-    what every cached kernel of the package depends on."""
+    """SHA-256 over the names and bytes of the modules of ``package`` (and its subpackages)
+    that define compiled functions, and of ``_jit.py`` and ``layout.py`` (the index constants
+    of the packed rows): what every cached kernel of the package depends on."""
     digest = hashlib.sha256()
-    for path in sorted(package.glob("*.py")):
-        data = path.read_bytes()
-        if path.name in _ALWAYS or _COMPILED.search(data):
-            digest.update(path.name.encode() + b"\0" + data + b"\0")
+    for path in sorted(package.rglob("*.py")):
+        data, name = path.read_bytes(), path.relative_to(package).as_posix()
+        if name in _ALWAYS or _COMPILED.search(data):
+            digest.update(name.encode() + b"\0" + data + b"\0")
     return digest.hexdigest()
 
 
@@ -72,7 +73,7 @@ class _PackageStamped:
 
     @classmethod
     def from_function(cls, py_func: Any, py_file: str) -> Any:
-        if Path(py_file).resolve().parent != PACKAGE:
+        if PACKAGE not in Path(py_file).resolve().parents:
             return None
         return super().from_function(py_func, py_file)  # type: ignore[misc]
 

@@ -36,9 +36,10 @@ from heave_gym.controller import ABLATIONS, pack_controller
 from heave_gym.evaluation import Episode, evaluate
 from heave_gym.io import write_atomic, write_json
 from heave_gym.metrics import METRICS
-from heave_gym.results import Run
+from heave_gym.results import Run, aggregate
 
-__all__ = ["Job", "load_trace", "run_sweep"]
+__all__ = ["Job", "load_trace", "operability_cell", "operability_grid", "operability_key",
+           "operability_markdown", "run_sweep"]  # fmt: skip
 
 CHUNK = 8  # runs per work unit: a batch of environments in one compiled call
 
@@ -232,3 +233,58 @@ def load_trace(out: Path, run: Run) -> np.ndarray:
     """The agent-rate trace of a run (:data:`heave_gym.evaluation.TRACE_NAMES`)."""
     with open(_trace_path(out, run), "rb") as handle:
         return np.load(handle, allow_pickle=False)
+
+
+# --- the operability map: the benchmark over a grid of sea states -----------------------
+
+
+def operability_key(hs: float, t1: float) -> str:
+    """The operability map's cell name of full-scale Hs (m) and T1 (s)."""
+    return f"hs{hs:g}_t{t1:g}"
+
+
+def operability_cell(hs: float, t1: float, envelope: str, base: dict) -> dict[str, object]:
+    """The overrides of an operability cell: the moderate preset at full-scale ``hs`` and
+    ``t1`` on top of ``base``; ``envelope`` free lifts the platform's envelope, platform keeps
+    it (the sea then down-scaled to it like the presets)."""
+    cell: dict[str, object] = {**base, "waves.presets.moderate.hs": hs,
+                               "waves.presets.moderate.t1": t1}  # fmt: skip
+    if envelope == "free":
+        for key in ("heave_max", "heave_rate_max", "heave_accel_max", "pitch_max",
+                    "pitch_rate_max", "pitch_accel_max"):  # fmt: skip
+            cell[f"platform.{key}"] = 1.0e3
+    return cell
+
+
+def operability_grid(
+    records: dict[str, dict[str, Any]],
+    hs: Sequence[float],
+    t1: Sequence[float],
+    seeds: Sequence[int],
+    duration: float,
+    envelope: str,
+) -> dict[str, Any]:
+    """The operability map: per metric, the classical controller's mean over ``seeds`` on the
+    grid hs × t1 (rows: hs), with the sweep's settings."""
+    grid: dict[str, Any] = {"hs": list(hs), "t1": list(t1), "seeds": list(seeds),
+                            "duration": duration, "envelope": envelope}  # fmt: skip
+    for metric in ("ratio", "min_margin", "saturation", "rms_e"):
+        grid[metric] = [[aggregate(records, operability_key(h, t), ["moderate"], ["classical"],
+                                   seeds)["moderate"]["classical"][metric]["mean"]
+                         for t in t1] for h in hs]  # fmt: skip
+    return grid
+
+
+def operability_markdown(grid: dict) -> str:
+    """The operability map as a Markdown table: ratio / smallest joint margin / saturation."""
+    n = len(grid["seeds"])
+    lines = [f"Classical controller, mean over {n} held-out seed{'' if n == 1 else 's'}, "
+             f"{grid['duration']:g} s, envelope {grid['envelope']}: compensation ratio / "
+             "smallest joint margin / valve saturation.", ""]  # fmt: skip
+    lines += ["| Hs (m) \\ T1 (s) | " + " | ".join(f"{t:g}" for t in grid["t1"]) + " |",
+              "|---|" + "---|" * len(grid["t1"])]  # fmt: skip
+    for i, hs in enumerate(grid["hs"]):
+        cells = [f"{grid['ratio'][i][j]:.3f} / {grid['min_margin'][i][j]:.2f} / "
+                 f"{grid['saturation'][i][j]:.2f}" for j in range(len(grid["t1"]))]  # fmt: skip
+        lines.append(f"| {hs:g} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"

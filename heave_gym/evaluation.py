@@ -2,7 +2,7 @@
 
 :func:`evaluate` runs every evaluation of the project: the benchmark's controllers and
 ablations, the passive case, the gain search (scripts/tune_controller.py) and any
-stable-baselines3 model (:mod:`heave_gym.agents`). A policy maps a batch of observations to
+stable-baselines3 model (:mod:`heave_gym.rl`). A policy maps a batch of observations to
 actions on top of a controller; ``None`` is the controller alone (a zero residual). An
 episode is fixed by its sea-state preset, its wave seed and its controller rows:
 :func:`heave_gym.simulation.episode_rngs` derives the wave and sensor-noise generators from

@@ -27,10 +27,13 @@ import numpy as np
 
 from heave_gym.evaluation import TRACE_NAMES
 from heave_gym.io import write_atomic
+from heave_gym.waves import make_base_motion, sea_config, seastate_summary
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
+
+    from heave_gym.config import Config
 
 __all__ = [
     "BREAK_MARGIN",
@@ -40,8 +43,10 @@ __all__ = [
     "plot_controllers",
     "plot_errors",
     "plot_joints",
+    "plot_learning_curve",
     "plot_operability",
     "plot_pressures",
+    "plot_seastates",
 ]
 
 #: A sea state "breaks" the controller where its compensation ratio is below BREAK_RATIO, its
@@ -404,4 +409,74 @@ def plot_operability(grid: Mapping[str, Any], path: Path) -> Path:
         f"margin ≤ {BREAK_MARGIN:g} or saturation > {100 * BREAK_SATURATION:g} %); "
         "grey: no data"
     )
+    return _save(fig, path)
+
+
+# --- sea states and training --------------------------------------------------------------
+
+PLOT_DT = 0.01  # s, sampling of the plotted sea-state motion (the fastest lab wave is ~2 Hz)
+
+
+def plot_seastates(config: Config, path: Path, seed: int = 0, duration: float = 60.0) -> Path:
+    """Plot each preset's heave h_b (m) and pitch φ_b (deg) at lab scale into a PNG at ``path``.
+
+    One row per preset, wave seed ``seed``, ``duration`` seconds; dashed lines mark the
+    platform envelope, the dotted line the end of the ramp-in. Written atomically.
+    """
+    config = sea_config(config)
+    rows = seastate_summary(config)
+    fig = _figure(12.0, 2.4 * len(rows) + 0.6)
+    axes = fig.subplots(len(rows), 2, sharex=True, squeeze=False)
+    n = round(duration / PLOT_DT)
+    t = np.arange(n + 1) * PLOT_DT
+    limits = (config.platform.heave_max, math.degrees(config.platform.pitch_max))
+    for (ax_h, ax_p), row in zip(axes, rows, strict=True):
+        name = str(row["preset"])
+        base = make_base_motion(config, np.random.default_rng(seed), preset=name).table(
+            0.0, PLOT_DT, n
+        )
+        _panel(ax_h, t, base[:, 0], limits[0], "$h_b$ (m)", config.waves.ramp_time)
+        _panel(
+            ax_p, t, np.degrees(base[:, 3]), limits[1], r"$\varphi_b$ (deg)", config.waves.ramp_time
+        )
+        ax_h.set_title(
+            f"{name}: full scale $H_s$ {row['hs']:g} m, $T_1$ {row['t1']:g} s; "
+            f"1:{row['scale']:g} lab: $H_s$ {row['hs_lab']:.3f} m, $T_1$ {row['t1_lab']:.2f} s",
+            loc="left", fontsize=10,
+        )  # fmt: skip
+    for ax in axes[-1]:
+        ax.set_xlabel("t (s)")
+    spectrum = config.waves.kind.upper()
+    fig.suptitle(f"Platform heave and pitch per sea-state preset ({spectrum}, seed {seed})")
+    return _save(fig, path)
+
+
+def _panel(
+    ax: Axes, t: np.ndarray, y: np.ndarray, limit: float, label: str, ramp_time: float
+) -> None:
+    ax.plot(t, y, lw=0.9, color="tab:blue")
+    for sign in (-1.0, 1.0):
+        ax.axhline(sign * limit, ls="--", lw=0.8, color="0.5")
+    if ramp_time > 0.0:
+        ax.axvline(ramp_time, ls=":", lw=0.8, color="0.3")
+    ax.set_ylim(-1.15 * limit, 1.15 * limit)
+    ax.set_xlim(t[0], t[-1])
+    ax.set_ylabel(label)
+    ax.grid(alpha=0.3)
+
+
+def plot_learning_curve(curve: Path, path: Path) -> Path:
+    """Validation RMS‖e‖ against training steps, the classical controller as a line: the first
+    evaluation, made before any update, is the zero-initialised residual, i.e. the classical
+    controller on the same validation seeds."""
+    rows = np.loadtxt(curve, delimiter=",", skiprows=1, ndmin=2)
+    fig = _figure(7.0, 4.0)
+    ax = fig.subplots()
+    ax.plot(rows[:, 0], rows[:, 1], "o-", color="tab:green", label="residual agent (validation)")
+    ax.axhline(rows[0, 1], color="tab:blue", ls="--", label="classical controller (step 0)")
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("RMS ‖e‖ (mm)")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    ax.set_title("Learning curve: validation seeds, moderate sea, 30 s episodes")
     return _save(fig, path)

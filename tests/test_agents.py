@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from heave_gym import agents
+from heave_gym import rl
 from heave_gym.cli import main
 
 pytest.importorskip("stable_baselines3")
@@ -43,12 +43,12 @@ def test_saved_replay_buffers_hold_what_was_collected(trained: Path) -> None:
     """The pickles hold the collected rows only; loading restores the model's capacity."""
     from stable_baselines3.common.save_util import load_from_pkl
 
-    capacity = agents.load_hyperparams("sac")["buffer_size"] // 4  # rows of n_envs = 4
+    capacity = rl.load_hyperparams("sac")["buffer_size"] // 4  # rows of n_envs = 4
     saved = load_from_pkl(trained / "replay_buffer.pkl")
     assert saved.observations.shape[0] == saved.pos == saved.buffer_size < capacity
     assert saved.pos * 4 >= 300  # every transition of the 300 steps is there
-    model = agents.load_model(trained / "model.zip")
-    agents.load_replay_buffer(model, trained / "replay_buffer.pkl")
+    model = rl.load_model(trained / "model.zip")
+    rl.models.load_replay_buffer(model, trained / "replay_buffer.pkl")
     buf = model.replay_buffer
     assert buf.buffer_size == buf.observations.shape[0] == capacity and buf.pos == saved.pos
     np.testing.assert_array_equal(buf.observations[: saved.pos], saved.observations)
@@ -62,9 +62,9 @@ def test_residual_starts_as_the_classical_controller(tmp_path: Path) -> None:
     from heave_gym.sb3 import HeaveCompVecEnv
 
     for algo in ("sac", "td3", "ppo"):
-        cls = agents._algorithm(algo)
+        cls = rl.hyperparameters.algorithm(algo)
         model = cls("MlpPolicy", HeaveCompVecEnv(1), seed=0)
-        agents.zero_last_layer(model)
+        rl.zero_last_layer(model)
         obs = np.random.default_rng(0).uniform(-1, 1, (8, 29)).astype(np.float32)
         np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], 0.0)
         assert cls is not SAC or model.actor.mu.weight.abs().sum() == 0
@@ -78,7 +78,7 @@ def test_resume_keeps_the_replay_buffer(trained: Path, tmp_path: Path) -> None:
     assert main(["train", "--steps", "500", "--eval-freq", "1000", "--eval-seeds", "1",
                  "--no-progress", "--checkpoint-freq", "0", "--resume", str(ckpt),
                  "--out", str(out)]) == 0  # fmt: skip
-    model = agents.load_model(out / "model.zip")
+    model = rl.load_model(out / "model.zip")
     model.load_replay_buffer(str(out / "replay_buffer.pkl"))
     assert model.num_timesteps >= 500
     rows = model.replay_buffer.size()  # one row per vector step of n_envs transitions
@@ -120,9 +120,9 @@ def test_bad_models_give_one_line_errors(trained: Path, tmp_path: Path, capsys) 
 
 
 def test_residual_mode_mismatch_with_equal_spaces(trained: Path) -> None:
-    model = agents.load_model(trained / "model.zip")
+    model = rl.load_model(trained / "model.zip")
     from heave_gym.env import make_config
 
-    with pytest.raises(agents.ModelError, match="residual_mode='valve'"):
-        agents.check_fit(trained / "model.zip", model, make_config(None, {}),
+    with pytest.raises(rl.ModelError, match="residual_mode='valve'"):
+        rl.models.check_fit(trained / "model.zip", model, make_config(None, {}),
                          {"residual_mode": "joint_velocity"})  # fmt: skip

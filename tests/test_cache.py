@@ -45,12 +45,18 @@ EDITS = {
         "    level = 1.25 * row[HYD.F_COULOMB]\n",
     ),
     "sensors.py": ("    if sp[S.CLEAN] != 0.0:\n", "    if sp[S.CLEAN] == 0.0:\n"),
+    "waves/kernels.py": (  # a compiled module under @njit, in a subpackage
+        "    if ramp_time <= 0.0 or t >= ramp_time:\n",
+        "    ramp_time = 2.0 * ramp_time\n    if ramp_time <= 0.0 or t >= ramp_time:\n",
+    ),
 }
 
 
 def _same_numbers() -> dict[str, object]:
-    coulomb = heave_gym.load_config().hydraulics.friction.coulomb
-    return {"hydraulics.friction.coulomb": [1.25 * c for c in coulomb], "sensors.clean": True}
+    config = heave_gym.load_config()
+    coulomb = config.hydraulics.friction.coulomb
+    return {"hydraulics.friction.coulomb": [1.25 * c for c in coulomb], "sensors.clean": True,
+            "waves.ramp_time": 2.0 * config.waves.ramp_time}  # fmt: skip
 
 
 def _copy(dest: Path) -> Path:
@@ -94,9 +100,10 @@ def test_the_package_locators_serve_its_functions() -> None:
 
 @pytest.mark.slow
 def test_an_edit_to_an_inlined_module_reaches_the_next_process(tmp_path: Path) -> None:
-    """A copy of the package compiles and caches; hydraulics.py (friction × 1.25) and
-    sensors.py (the clean switch inverted) are edited; a fresh process then gives the
-    numbers the unedited code gives with those parameters, not the cached ones."""
+    """A copy of the package compiles and caches; hydraulics.py (friction × 1.25),
+    sensors.py (the clean switch inverted) and waves/kernels.py (the ramp twice as long) are
+    edited; a fresh process then gives the numbers the unedited code gives with those
+    parameters, not the cached ones."""
     root = _copy(tmp_path)
     before = _episode(root, {})
     expected = _episode(root, _same_numbers())

@@ -79,7 +79,7 @@ def test_benchmark_progress_opens_with_its_total(tmp_path, capsys) -> None:
 
 
 def test_the_recorded_command_leaves_out_presentation_options() -> None:
-    assert cli._recorded_command(["benchmark", "--workers", "3", "--no-progress", "--seeds",
+    assert cli.options.recorded_command(["benchmark", "--workers", "3", "--no-progress", "--seeds",
                                   "2", "--workers=1", "--no-plots"]) == (
         "heave-gym benchmark --seeds 2"
     )  # fmt: skip

@@ -25,8 +25,8 @@ import heave_gym
 import heave_gym.batch
 import heave_gym.env
 import heave_gym.evaluation
-from heave_gym import agents
 from heave_gym import benchmark as bm
+from heave_gym import rl
 from heave_gym.cli import main
 from heave_gym.config import ConfigError, load_config
 from heave_gym.results import Run
@@ -195,10 +195,10 @@ def test_an_unwritable_out_is_found_before_any_work(tmp_path, monkeypatch, capsy
 
 
 def test_each_algorithm_trains_into_a_folder_of_its_own() -> None:
-    from heave_gym.cli import train_folder
+    from heave_gym.cli.train import train_folder
 
-    folders = {train_folder(a, p) for a in agents.ALGOS for p in (False, True)}
-    assert len(folders) == 2 * len(agents.ALGOS)
+    folders = {train_folder(a, p) for a in rl.ALGOS for p in (False, True)}
+    assert len(folders) == 2 * len(rl.ALGOS)
 
 
 # --- results ---------------------------------------------------------------------------------
@@ -320,7 +320,7 @@ def test_bad_model_files_give_one_line_errors(tmp_path, capsys) -> None:
 def test_policy_kwargs_are_parsed_never_run(tmp_path) -> None:
     import torch
 
-    parse = agents._policy_kwargs
+    parse = rl.hyperparameters._policy_kwargs
     zoo = ("dict(log_std_init=-2, ortho_init=False, activation_fn=nn.ReLU, "
            "net_arch=dict(pi=[256, 256], vf=[256, 256]))")  # fmt: skip
     assert parse(zoo) == {"log_std_init": -2, "ortho_init": False, "activation_fn": torch.nn.ReLU,
@@ -346,5 +346,5 @@ def test_policy_kwargs_are_parsed_never_run(tmp_path) -> None:
     folder.mkdir()
     (folder / "sac.yml").write_text(f'HeaveComp-v0:\n  policy_kwargs: "{attacks[0]}"\n')
     with pytest.raises(ValueError, match=r"sac.yml: policy_kwargs"):
-        agents.load_hyperparams("sac", folder)
+        rl.load_hyperparams("sac", folder)
     assert not marker.exists()

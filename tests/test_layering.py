@@ -14,14 +14,27 @@ PACKAGE = Path(heave_gym.__file__).resolve().parent
 #: compiled code and what it may lean on: itself, the parameter file and the base-motion tables
 COMPILED_MAY_IMPORT = {"_jit", "layout", "kinematics", "dynamics", "hydraulics", "sensors",
                        "controller", "core", "task", "config", "waves"}  # fmt: skip
-TOOLS = {"metrics", "evaluation", "results", "benchmark", "agents", "plots", "io", "cli"}
+TOOLS = {"metrics", "evaluation", "results", "benchmark", "rl", "plots", "io", "cli"}
 ROOT = PACKAGE.parent
 BELOW_TOOLS = {"env", "vector", "sb3", "render", "plant", "simulation", "batch", "randomize"}
 
 
+def _files(module: str) -> list[Path]:
+    """The source files of a module or subpackage of heave_gym."""
+    single = PACKAGE / f"{module}.py"
+    return [single] if single.exists() else sorted((PACKAGE / module).glob("*.py"))
+
+
 def _imports(module: str) -> set[str]:
-    """The heave_gym modules that ``module`` imports, at any depth of its code."""
-    tree = ast.parse((PACKAGE / f"{module}.py").read_text(encoding="utf-8"))
+    """The heave_gym modules (or subpackages) that ``module`` imports, at any depth."""
+    found: set[str] = set()
+    for path in _files(module):
+        found |= _imports_of(path)
+    return found - {module}
+
+
+def _imports_of(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text(encoding="utf-8"))
     found: set[str] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
@@ -30,16 +43,17 @@ def _imports(module: str) -> set[str]:
                 if len(parts) > 1:
                     found.add(parts[1])
                 else:  # from heave_gym import core, controller as ctl
-                    found |= {a.name for a in node.names if (PACKAGE / f"{a.name}.py").exists()}
+                    found |= {a.name for a in node.names if _files(a.name)}
         elif isinstance(node, ast.Import):
             found |= {a.name.split(".")[1] for a in node.names
                       if a.name.startswith("heave_gym.")}  # fmt: skip
-    return found - {module}
+    return found
 
 
 def _compiled() -> set[str]:
-    marker = re.compile(r"^@(kernel|tick|entry|entry_parallel)\b", re.M)
-    return {p.stem for p in PACKAGE.glob("*.py") if marker.search(p.read_text(encoding="utf-8"))}
+    marker = re.compile(r"^@(kernel|tick|entry|entry_parallel|njit)\b", re.M)
+    return {p.relative_to(PACKAGE).parts[0].removesuffix(".py") for p in PACKAGE.rglob("*.py")
+            if marker.search(p.read_text(encoding="utf-8"))}  # fmt: skip
 
 
 def test_the_compiled_modules_are_the_ones_named() -> None:
@@ -87,22 +101,23 @@ def test_one_evaluation_path() -> None:
 
     public = {n for n in dir(ev) if callable(getattr(ev, n)) and not n.startswith("_")}
     assert {"rollout", "evaluate_policy"}.isdisjoint(public)
-    for path in (PACKAGE / "benchmark.py", PACKAGE / "agents.py",
-                 ROOT / "scripts" / "tune_controller.py"):  # fmt: skip
+    callers = (PACKAGE / "benchmark.py", PACKAGE / "rl" / "evaluation.py",
+               PACKAGE / "rl" / "training.py", ROOT / "scripts" / "tune_controller.py")  # fmt: skip
+    for path in callers:
         assert "evaluate" in _calls(path), f"{path.name} does not call evaluation.evaluate"
-    assert "benchmark" not in _imports("agents")
+    assert "benchmark" not in _imports("rl")
 
 
 def _entry_points() -> dict[str, ast.FunctionDef]:
     """The compiled entry points (``@entry``, ``@entry_parallel``) of the package, by name."""
     found = {}
-    for module in sorted(_compiled()):
-        tree = ast.parse((PACKAGE / f"{module}.py").read_text(encoding="utf-8"))
+    for path in sorted(p for module in _compiled() for p in _files(module)):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
         for node in tree.body:
             if isinstance(node, ast.FunctionDef) and any(
                 getattr(d, "id", "") in ("entry", "entry_parallel") for d in node.decorator_list
             ):
-                found[f"{module}.{node.name}"] = node
+                found[f"{path.stem}.{node.name}"] = node
     return found
 
 

@@ -60,7 +60,12 @@ def test_every_leaf_reaches_a_field_or_is_read_in_the_python_module_named() -> N
         if key in in_rows:
             continue
         assert owner is not None, f"{key} reaches no packed row and no module reads it"
-        source = (PACKAGE / f"{owner}.py").read_text(encoding="utf-8")
+        files = (
+            [PACKAGE / f"{owner}.py"]
+            if (PACKAGE / f"{owner}.py").exists()
+            else sorted((PACKAGE / owner).glob("*.py"))
+        )
+        source = "".join(f.read_text(encoding="utf-8") for f in files)
         name = key.rsplit(".", 1)[-1]
         assert name in source, f"{key}: {owner}.py never names {name!r}"
     for prefix in READ_IN_PYTHON:

@@ -1,0 +1,73 @@
+"""``heave-gym evaluate``: a trained agent beside the classical controller, pure RL and the
+passive case on held-out waves."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from heave_gym.cli.options import (
+    checked_steps,
+    name_list,
+    plural,
+    require,
+    seeds_and_duration,
+    writable,
+)
+from heave_gym.config import load_config
+
+
+def add(sub: argparse._SubParsersAction) -> None:
+    presets = list(load_config().waves.presets)
+    p = sub.add_parser(
+        "evaluate", help="compare a trained agent with the classical controller",
+        description="Evaluate a trained residual agent beside the classical controller, a "
+        "pure-RL agent (--pure-model) and the passive case on held-out wave seeds: the "
+        "benchmark's metrics and table, mean and 95 % CI, per sea state. Needs the rl extra: "
+        "pip install 'heave-gym[rl]'.",
+    )  # fmt: skip
+    p.add_argument("--model", type=Path, required=True, help="the residual agent's model.zip")
+    p.add_argument("--pure-model", type=Path, default=None, help="a pure-RL agent's model.zip")
+    p.add_argument(
+        "--sea-states",
+        type=name_list(presets, "sea states"),
+        default=["moderate", "rough"],
+        help="default moderate,rough",
+    )
+    seeds_and_duration(p, seeds=20)
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("results/evaluate"),
+        help="output folder (default results/evaluate)",
+    )
+    p.add_argument("--randomize", choices=["on", "off"], default=None,
+                   help="domain randomisation (default: as trained)")  # fmt: skip
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    require("rl", "stable_baselines3", "torch")
+    from heave_gym.env import make_config
+    from heave_gym.rl import ModelError, evaluate
+
+    checked_steps(make_config(None, {}), args.duration)
+    overrides = {} if args.randomize is None else {"randomize": args.randomize == "on"}
+    out = args.out
+    writable(out)  # before any model is loaded
+    models = " and ".join(str(m) for m in (args.model, args.pure_model) if m)
+    print(f"heave-gym evaluate: loading {models} (stable-baselines3 zips hold pickled objects, "
+          "which can run code: load only files you trust)", file=sys.stderr)  # fmt: skip
+    try:
+        summary = evaluate(args.model, out, presets=args.sea_states, n_seeds=args.seeds,
+                           duration=args.duration, pure_path=args.pure_model,
+                           env_overrides=overrides, progress=not args.no_progress)  # fmt: skip
+    except ModelError as exc:
+        print(f"heave-gym evaluate: error: {exc}", file=sys.stderr)
+        return 2
+    print((out / "summary.md").read_text())
+    seeds = plural(len(summary["seeds"]), "seed")
+    print(f"wrote {out}/ (summary.json, summary.md, plots) for {seeds}")
+    return 0

@@ -1,0 +1,253 @@
+"""Option helpers shared by the commands: option types, the common sweep and environment
+options, output-folder and parameter checks, the progress bar, the recorded command line."""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import math
+import os
+import sys
+import tempfile
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import NoReturn
+
+import yaml
+
+from heave_gym.config import Config, load_config
+from heave_gym.evaluation import MAX_SEEDS, episode_steps
+
+__all__ = ["OneLineParser", "UsageError", "assignment"]
+
+
+class UsageError(Exception):
+    """A bad option value found after parsing (it needs the configuration): one line, exit 2."""
+
+
+def plural(n: int, word: str) -> str:
+    return f"{n} {word}" if n == 1 else f"{n} {word}s"
+
+
+def require(extra: str, *modules: str, why: str = "") -> None:
+    """UsageError naming the extra to install when one of ``modules`` is missing."""
+    missing = [m for m in modules if importlib.util.find_spec(m) is None]
+    if missing:
+        raise UsageError(
+            f"{', '.join(missing)} not installed{why}: pip install 'heave-gym[{extra}]' "
+            f"(from a checkout: pip install -e '.[{extra}]')"
+        )
+
+
+def checked_steps(config: Config, duration: float | None) -> None:
+    """UsageError naming --duration when it leaves nothing after the ramp-in."""
+    try:
+        episode_steps(config, duration)
+    except ValueError as exc:
+        raise UsageError(f"argument --duration: {str(exc).removeprefix('duration: ')}") from None
+
+
+def positive_float(text: str) -> float:
+    value = float(text)
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"must be a positive number of seconds, got {text!r}")
+    return value
+
+
+def with_config(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--config", type=Path, default=None, help="parameter file (YAML) over the defaults"
+    )
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """Bad options give one line naming the option (and exit status 2), not the usage."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def name_list(choices: Sequence[str], what: str) -> Callable[[str], list[str]]:
+    def parse(text: str) -> list[str]:
+        names = [n.strip() for n in text.split(",") if n.strip()]
+        bad = [n for n in names if n not in choices]
+        if bad or not names:
+            raise argparse.ArgumentTypeError(
+                f"{', '.join(bad) or 'nothing'} not among the {what}: {', '.join(choices)}"
+            )
+        return list(dict.fromkeys(names))
+
+    return parse
+
+
+def positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def seed_count(text: str) -> int:
+    value = positive_int(text)
+    if value > MAX_SEEDS:
+        raise argparse.ArgumentTypeError(f"expected 1..{MAX_SEEDS} seeds (one split), got {text!r}")
+    return value
+
+
+def floats(text: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        values = []
+    if not values or not all(math.isfinite(v) and v > 0.0 for v in values):
+        raise argparse.ArgumentTypeError(f"expected comma-separated positive numbers, got {text!r}")
+    return values
+
+
+def assignment(text: str) -> tuple[str, object]:
+    """KEY=VALUE (the value YAML) as (key, value): the ``--set`` option of commands and scripts."""
+    key, sep, value = text.partition("=")
+    if not sep or not key.strip():
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    try:
+        return key.strip(), yaml.safe_load(value)
+    except (yaml.YAMLError, RecursionError):
+        raise argparse.ArgumentTypeError(f"{text!r}: the value is not valid YAML") from None
+
+
+def writable(out: Path) -> None:
+    """UsageError naming --out unless ``out`` is (or can be made) a folder we can write in:
+    checked before any work, so no sweep is computed only to be thrown away."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out):
+            pass
+    except OSError as exc:
+        raise UsageError(f"argument --out: {out} is not a folder we can write in "
+                         f"({exc.strerror or exc})") from None  # fmt: skip
+
+
+def seeds_and_duration(p: argparse.ArgumentParser, seeds: int) -> None:
+    """``--seeds`` (held-out, the test split) and ``--duration``, for every evaluating command."""
+    p.add_argument(
+        "--seeds",
+        type=seed_count,
+        default=seeds,
+        help=f"number of held-out wave seeds (the test split 0..N-1; default {seeds})",
+    )
+    p.add_argument(
+        "--duration",
+        type=positive_float,
+        default=None,
+        help="episode length in s (default: sim.episode_duration)",
+    )
+
+
+def sweep_options(p: argparse.ArgumentParser, seeds: int, out: str) -> None:
+    seeds_and_duration(p, seeds)
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        type=assignment,
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="parameter override, repeatable (e.g. --set hydraulics.supply_pressure=1.2e7)",
+    )
+    p.add_argument(
+        "--workers",
+        type=positive_int,
+        default=os.cpu_count() or 1,
+        help="worker processes (default: one per CPU); results do not depend on it",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path(out),
+        help=f"output folder (default {out}); finished runs are kept and resumed",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    with_config(p)  # fmt: skip
+
+
+def checked_overrides(args: argparse.Namespace) -> tuple[Config, dict[str, object]]:
+    overrides = dict(args.overrides)
+    config = load_config(args.config, overrides=overrides or None)
+    checked_steps(config, args.duration)
+    writable(args.out)
+    return config, overrides
+
+
+def progress_bar(
+    args: argparse.Namespace, label: str
+) -> tuple[Callable[[int, int], None], Callable[[], None]]:
+    """A bar of runs, opened at the first update (when the total is known)."""
+    from tqdm import tqdm
+
+    bars: list[tqdm] = []
+
+    def update(done: int, total: int) -> None:
+        if not bars:
+            bars.append(tqdm(total=total, unit="run", desc=label, disable=args.no_progress,
+                             file=sys.stderr))  # fmt: skip
+        bars[0].n = done
+        bars[0].refresh()
+
+    def close() -> None:
+        for bar in bars:
+            bar.close()
+
+    return update, close
+
+
+#: options that change how a sweep runs or shows, not its numbers (left out of "command")
+_PRESENTATION = {"--no-progress": 0, "--no-plots": 0, "--workers": 1}
+
+
+def recorded_command(argv: Sequence[str]) -> str:
+    """The command line as it determines the results: ``heave-gym`` and ``argv`` without the
+    presentation options, so the same results record the same command."""
+    words, skip = ["heave-gym"], 0
+    for word in argv:
+        name = word.split("=", 1)[0]
+        if skip:
+            skip -= 1
+        elif name in _PRESENTATION:
+            skip = _PRESENTATION[name] if "=" not in word else 0
+        else:
+            words.append(word)
+    return " ".join(words)
+
+
+def env_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--residual-mode",
+        choices=["valve", "joint_velocity", "task_velocity"],
+        default=None,
+        help="where the action enters (default: env.residual_mode)",
+    )
+    p.add_argument(
+        "--pure",
+        action="store_true",
+        help="pure RL: classical=False, the action is the whole command",
+    )
+    p.add_argument(
+        "--randomize",
+        choices=["on", "off"],
+        default=None,
+        help="domain randomisation (train default on; evaluate default as trained)",
+    )
+
+
+def env_kwargs_of(args: argparse.Namespace, train: bool) -> dict[str, object]:
+    kw: dict[str, object] = {}
+    if args.residual_mode:
+        kw["residual_mode"] = args.residual_mode
+    if args.pure:
+        kw["classical"] = False
+    if args.randomize is not None or train:
+        kw["randomize"] = args.randomize != "off"
+    return kw

@@ -1,0 +1,108 @@
+"""``heave-gym train``: a residual (or pure) RL agent with stable-baselines3."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from heave_gym.cli.options import (
+    env_kwargs_of,
+    env_options,
+    name_list,
+    positive_int,
+    require,
+    writable,
+)
+from heave_gym.config import load_config
+
+
+def add(sub: argparse._SubParsersAction) -> None:
+    from heave_gym.rl import ALGOS
+
+    presets = list(load_config().waves.presets)
+    p = sub.add_parser(
+        "train", help="train a residual RL agent on top of the classical controller",
+        description="Train SAC (default), TD3 or PPO with stable-baselines3 on HeaveComp-v0; "
+        "hyperparameters from heave_gym/rl/hyperparams/<algo>.yml (RL Zoo layout; --hyperparams "
+        "for your own). Progress bar, TensorBoard logs (<out>/tb), checkpoints with the "
+        "replay buffer, validation-seed evaluation (<out>/curve.csv, best_model.zip); "
+        "resumable with --resume. Needs the rl extra: pip install 'heave-gym[rl]'.",
+    )  # fmt: skip
+    p.add_argument("--algo", choices=ALGOS, default="sac", help="algorithm (default sac)")
+    p.add_argument(
+        "--steps",
+        type=positive_int,
+        default=None,
+        help="environment steps (default: the YAML's n_timesteps)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
+    p.add_argument(
+        "--sea-states",
+        type=name_list(presets, "sea states"),
+        default=["moderate", "rough"],
+        help="trained on, one drawn per episode (default moderate,rough)",
+    )
+    p.add_argument("--hyperparams", type=Path, default=None, help="folder of <algo>.yml files")
+    p.add_argument(
+        "--eval-freq",
+        type=positive_int,
+        default=10_000,
+        help="steps between validation evaluations (default 10000)",
+    )
+    p.add_argument(
+        "--eval-seeds",
+        type=positive_int,
+        default=4,
+        help="validation seeds per evaluation (default 4)",
+    )
+    p.add_argument(
+        "--warmup",
+        type=int,
+        default=0,
+        help="critic warm-up: steps with the actor frozen (off-policy only)",
+    )
+    p.add_argument(
+        "--checkpoint-freq",
+        type=int,
+        default=50_000,
+        help="steps between checkpoints (0: none; default 50000)",
+    )
+    p.add_argument("--resume", type=Path, default=None, help="checkpoint zip to continue from")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="output folder (default results/agents/<algo>_residual, <algo>_pure with --pure)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    env_options(p)  # fmt: skip
+    p.set_defaults(func=run)
+
+
+def train_folder(algo: str, pure: bool) -> Path:
+    """``train``'s default output folder: one per algorithm and kind (residual or pure)."""
+    return Path("results/agents") / f"{algo}_{'pure' if pure else 'residual'}"
+
+
+def run(args: argparse.Namespace) -> int:
+    require("rl", "stable_baselines3", "torch")
+    if not args.no_progress:
+        require("rl", "rich", why=" (the progress bar needs it; or --no-progress)")
+    from heave_gym.rl import ModelError, train
+
+    kw = env_kwargs_of(args, train=True) | {"sea_state": args.sea_states}
+    out = args.out or train_folder(args.algo, args.pure)
+    writable(out)
+    try:
+        path = train(args.algo, out, env_kwargs=kw, total_steps=args.steps, seed=args.seed,
+                     hyperparams=args.hyperparams, eval_freq=args.eval_freq,
+                     eval_seeds=args.eval_seeds, warmup=args.warmup,
+                     checkpoint_freq=args.checkpoint_freq, resume=args.resume,
+                     progress=not args.no_progress)  # fmt: skip
+    except (ModelError, ValueError) as exc:
+        print(f"heave-gym train: error: {exc}", file=sys.stderr)
+        return 2
+    beside = [p.name + ("/" if p.is_dir() else "") for p in sorted(out.iterdir()) if p != path]
+    print(f"wrote {path} (and {', '.join(beside)} beside it)")
+    return 0

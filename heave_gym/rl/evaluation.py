@@ -1,0 +1,92 @@
+"""Evaluation of trained agents beside the classical controller, pure RL and the passive
+case, on held-out seeds, through :func:`heave_gym.evaluation.evaluate`."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from heave_gym import evaluation
+from heave_gym.evaluation import Episode, episode_steps, split_seeds
+from heave_gym.results import Run, aggregate, summary_markdown, write_summary
+from heave_gym.rl.models import check_fit, load_model, plain, trained_env_kwargs
+from heave_gym.rl.training import policy_fn
+from heave_gym.task import N_OBS
+
+
+def evaluate(
+    model_path: Path,
+    out: Path,
+    *,
+    presets: list[str],
+    n_seeds: int,
+    duration: float | None = None,
+    pure_path: Path | None = None,
+    env_overrides: dict[str, Any] | None = None,
+    progress: bool = False,
+) -> dict[str, Any]:
+    """Classical, residual agent, pure-RL agent (``pure_path``) and passive side by side on
+    the held-out seeds of each sea state, with the benchmark's metrics (mean and 95 % CI);
+    writes summary.json, summary.md and plots into ``out``. ``progress``: a bar of
+    environment steps on stderr."""
+    from heave_gym import plots
+    from heave_gym.env import make_config
+
+    config = make_config(None, {})
+    seeds = split_seeds("test", n_seeds)
+    duration = config.sim.episode_duration if duration is None else duration
+    model = load_model(model_path)
+    kwargs = trained_env_kwargs(model_path, env_overrides)
+    check_fit(model_path, model, config, kwargs)
+    plant = {k: kwargs[k] for k in ("randomize",) if k in kwargs}  # the same plants for all
+    agents: dict[str, tuple[Callable[[np.ndarray], np.ndarray] | None, dict[str, Any]]] = {
+        "classical": (None, {**plant, "residual_mode": kwargs.get("residual_mode")}),
+        "residual": (policy_fn(model), kwargs),
+        "passive": (_zeros, {**plant, "residual_mode": "valve", "classical": False}),
+    }
+    if pure_path is not None:
+        pure = load_model(pure_path)
+        pure_kwargs = trained_env_kwargs(pure_path, env_overrides)
+        check_fit(pure_path, pure, config, pure_kwargs)
+        agents["pure_rl"] = (policy_fn(pure), pure_kwargs)
+    records: dict[str, dict[str, Any]] = {}
+    traces: dict[str, dict[str, np.ndarray]] = {}
+    n_steps = episode_steps(config, duration)
+    bar = tqdm(total=len(presets) * len(agents) * len(seeds) * n_steps, unit="env-step",
+               unit_scale=True, desc="evaluate", disable=not progress, file=sys.stderr)  # fmt: skip
+    with bar:
+        for preset in presets:
+            traces[preset] = {}
+            for name, (policy, kw) in agents.items():
+                episodes = [Episode(preset, s) for s in seeds]
+                results = evaluation.evaluate(config, episodes, policy, duration=duration,
+                                              keep_trace=True, tick=bar.update, **kw)  # fmt: skip
+                for res in results:
+                    key = Run("eval", preset, name, res.episode.seed).key
+                    records[key] = {"metrics": res.metrics}
+                traces[preset][name] = results[0].trace
+    names = list(agents)
+    table = aggregate(records, "eval", presets, names, seeds)
+    summary = {"model": str(model_path), "pure_model": str(pure_path) if pure_path else None,
+               "env_kwargs": plain(kwargs), "seeds": seeds, "duration": duration,
+               "results": table}  # fmt: skip
+    markdown = summary_markdown(table, len(seeds), duration)
+    write_summary(out, summary, markdown)
+    for preset in presets:
+        pick = {k: traces[preset][k] for k in ("classical", "residual")}
+        plots.plot_errors(pick, out / f"errors_{preset}.png")
+        plots.plot_controllers(summary, out / f"controllers_{preset}.png", preset)
+    curve = model_path.parent / "curve.csv"
+    if curve.exists():
+        plots.plot_learning_curve(curve, out / "learning_curve.png")
+    return summary
+
+
+def _zeros(obs: np.ndarray) -> np.ndarray:
+    """Zero actions for a batch of observations (N_OBS entries + the previous action)."""
+    return np.zeros((obs.shape[0], obs.shape[1] - N_OBS))
