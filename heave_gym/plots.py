@@ -41,6 +41,7 @@ __all__ = [
     "BREAK_SATURATION",
     "plot_base_motion",
     "plot_controllers",
+    "plot_error_budget",
     "plot_errors",
     "plot_joints",
     "plot_learning_curve",
@@ -479,4 +480,31 @@ def plot_learning_curve(curve: Path, path: Path) -> Path:
     ax.grid(alpha=0.3)
     ax.legend()
     ax.set_title("Learning curve: validation seeds, moderate sea, 30 s episodes")
+    return _save(fig, path)
+
+
+def plot_error_budget(budget: Mapping[str, Mapping[str, Any]], path: Path, preset: str) -> Path:
+    """The classical controller's RMS‖e‖ with one effect switched off per bar (the rows of
+    ``scripts/error_budget.py``), 95 % CI whiskers, the default as a dashed line."""
+    if "default" not in budget:
+        raise ValueError("budget: no 'default' row to compare with")
+    names = list(budget)
+    mean = np.array([float(budget[n]["rms_e"]) for n in names])
+    ci = np.array([float(budget[n]["rms_e_ci"]) for n in names])
+    fig = _figure(8.0, 0.45 * len(names) + 1.4)
+    ax = fig.subplots()
+    y = np.arange(len(names))[::-1]
+    base = float(budget["default"]["rms_e"])
+    colours = ["tab:blue" if n == "default" else "tab:green" if m <= base else "tab:red"
+               for n, m in zip(names, mean, strict=True)]  # fmt: skip
+    ax.barh(y, mean, xerr=ci, color=colours, alpha=0.8, capsize=3)
+    ax.axvline(base, ls="--", lw=0.9, color="0.3")
+    ax.set_yticks(y, names)
+    ax.set_xlabel("RMS ‖e‖ (mm)")
+    ax.set_xlim(0.0, 1.15 * float(np.max(mean + ci)))
+    ax.grid(axis="x", alpha=0.3)
+    seeds = len(next(iter(budget.values()))["values"])
+    ax.set_title(f"Error budget of the classical controller, '{preset}' sea, {seeds} seeds\n"
+                 "one effect off per bar (green: it costs the gap; red: removing it hurts)",
+                 fontsize=10)  # fmt: skip
     return _save(fig, path)

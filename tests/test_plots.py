@@ -157,3 +157,20 @@ def test_operability_refuses_a_grid_of_the_wrong_shape(tmp_path):
     grid["min_margin"] = grid["min_margin"][:2]
     with pytest.raises(ValueError, match=r"min_margin.*\(3, 2\).*\(2, 2\)"):
         plots.plot_operability(grid, tmp_path / "operability.png")
+
+
+def _budget() -> dict:
+    row = {"rms_e": 1.3, "rms_e_ci": 0.04, "values": [1.2, 1.4]}
+    return {"default": row, "exact sensors": {**row, "rms_e": 1.0},
+            "stiffer oil": {**row, "rms_e": 1.8}}  # fmt: skip
+
+
+def test_error_budget_bars(tmp_path):
+    _assert_png(plots.plot_error_budget(_budget(), tmp_path / "budget.png", "moderate"))
+
+
+def test_error_budget_needs_its_default_row(tmp_path):
+    budget = _budget()
+    del budget["default"]
+    with pytest.raises(ValueError, match="default"):
+        plots.plot_error_budget(budget, tmp_path / "budget.png", "moderate")

@@ -50,6 +50,7 @@ REGENERATE = {
     "heave-gym operability --out baselines/results/operability",
     "heave-gym seastates --out docs",
     "python scripts/layout_tables.py --out docs/design.md",
+    "python scripts/error_budget.py --out baselines/results/error_budget",  # ~1 min
     "python scripts/record_episode.py --out docs",  # a 20 s episode, about 10 s
     "python scripts/tune_controller.py --calibrate-ff --out baselines/results/tuning",  # ~2 min
     "heave-gym evaluate --model agents/models/sac_residual/best_model.zip --pure-model "
