@@ -160,10 +160,18 @@ def _batch(
     rec = Recorder(config, n, n_steps, batch.sim.ticks_per_agent, keep_trace)
     zero = np.zeros((n, batch.task.size))
     obs = batch.obs.copy()
+    failed = np.zeros(n, bool)  # episodes ended by a numerical failure: NaN from there on
     for k in range(n_steps):
         actions = zero if policy is None else np.asarray(policy(obs), dtype=np.float64)
-        obs, *_ = batch.step(actions.reshape(n, -1))
-        rec.record(k, batch.last_log, batch.sim)
+        obs, _, terminated, _, _ = batch.step(actions.reshape(n, -1))
+        log = batch.last_log
+        log[failed] = np.nan  # stepped on from rest after the failure, not the episode's
+        rec.record(k, log, batch.sim)
+        if keep_trace:
+            rec.trace[failed, k] = np.nan
+        for i in np.flatnonzero(terminated):
+            batch.discard(i)  # stepped on from rest so the others go on; its metrics are NaN
+        failed |= terminated
         if tick is not None:
             tick(n)
     return [EpisodeResult(ep if ep.cp is not None else Episode(ep.preset, ep.seed,

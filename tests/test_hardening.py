@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 import os
 import pickle
 import re
@@ -348,3 +349,18 @@ def test_policy_kwargs_are_parsed_never_run(tmp_path) -> None:
     with pytest.raises(ValueError, match=r"sac.yml: policy_kwargs"):
         rl.load_hyperparams("sac", folder)
     assert not marker.exists()
+
+
+def test_an_episode_that_fails_numerically_is_reported_not_raised() -> None:
+    """Oil a thousand times stiffer makes the fixed RK4 step unstable: the evaluation (the
+    benchmark's path) records NaN metrics for those episodes instead of stopping, and a
+    healthy episode of another batch is untouched by them."""
+    from heave_gym.evaluation import Episode, evaluate
+
+    stiff = load_config(overrides={"hydraulics.bulk_modulus": 1.0e12})
+    episodes = [Episode("moderate", 0), Episode("moderate", 1)]
+    failed = evaluate(stiff, episodes, duration=6.0, keep_trace=True)
+    assert all(math.isnan(r.metrics["rms_e"]) for r in failed)
+    assert all(np.isnan(r.trace[-1]).all() for r in failed)
+    healthy = evaluate(load_config(), episodes[:1], duration=6.0)[0].metrics["rms_e"]
+    assert math.isfinite(healthy) and 0.0 < healthy < 5.0
