@@ -72,7 +72,7 @@ class EnvBatch:
         self.dt = float(config.sim.dt_agent)
         self.out = StepOutput.zeros(n_envs, self.task)  # the last step's results, per env
         self.failed = np.zeros(n_envs, bool)  # episodes ended by a numerical failure
-        self._n_failed = 0  # failed.sum(), kept up to date
+        self._any_failed = False  # failed.any(), kept up to date (checked every step)
         self.episode_seed = np.full(n_envs, -1, np.int64)
         self.last_log = np.zeros((n_envs, 0, core.N_LOG))
 
@@ -100,7 +100,7 @@ class EnvBatch:
         self.episode_seed[i] = int(seed)
         out = self.out
         out.prev[i], out.steps[i], out.time[i], out.tool_error[i] = 0.0, 0, 0.0, 0.0
-        self._set_failed(i, False)
+        self._clear_failure(i)
         out.obs[i] = self.task.observe(
             self.sim.y[i : i + 1], self.sim.cs[i : i + 1], out.prev[i : i + 1]
         )[0]
@@ -143,11 +143,11 @@ class EnvBatch:
         rest state so the compiled step stays finite."""
         if self.failed[i]:
             self.sim.plant.reset(self.config.sim.start_pose, i)
-            self._set_failed(i, False)
+            self._clear_failure(i)
 
-    def _set_failed(self, i: int, failed: bool) -> None:
-        self._n_failed += int(failed) - int(self.failed[i])
-        self.failed[i] = failed
+    def _clear_failure(self, i: int) -> None:
+        self.failed[i] = False
+        self._any_failed = bool(self.failed.any())
 
     def advance(self, actions: np.ndarray) -> bool:
         """Advance every environment one agent period with checked ``actions`` (N, size) (see
@@ -155,7 +155,7 @@ class EnvBatch:
         Returns False when some environment failed (its state is no longer finite)."""
         if not self.sim.ready:
             raise RuntimeError("step: call reset() first")
-        if self._n_failed:
+        if self._any_failed:
             raise RuntimeError("step: an episode ended with a numerical failure; reset it first")
         self.task.residual(actions, self.sim.res)
         log = self.sim.run()
@@ -163,7 +163,7 @@ class EnvBatch:
         ok = self.task.finish(log, actions, self.sim.loop, self.out)
         if not ok:
             self.failed |= self.out.terminated
-            self._n_failed = int(self.failed.sum())
+            self._any_failed = True
         return ok
 
     def step(

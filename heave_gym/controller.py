@@ -52,7 +52,7 @@ from heave_gym.config import Config
 from heave_gym.dynamics import cylinder_kernel
 from heave_gym.hydraulics import valve_opening_for_speed
 from heave_gym.kinematics import jacobian_kernel, tool_position_kernel, tool_velocity_kernel
-from heave_gym.layout import Layout, field, lookup
+from heave_gym.layout import Layout, field
 from heave_gym.sensors import Y
 
 __all__ = [
@@ -98,7 +98,7 @@ def _on() -> Callable[[Config], float]:
 
 
 def _flag(key: str) -> Callable[[Config], float]:
-    return lambda c: float(lookup(c, key))
+    return lambda c: float(c[key])
 
 
 CONTROLLER = Layout("cp", "CP", "Controller parameters", [

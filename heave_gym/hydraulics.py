@@ -67,7 +67,7 @@ import numpy as np
 
 from heave_gym._jit import kernel
 from heave_gym.config import Config, ConfigError
-from heave_gym.layout import Field, Layout, field, lookup
+from heave_gym.layout import Field, Layout, field
 
 __all__ = [
     "HYD",
@@ -91,15 +91,13 @@ __all__ = [
 _H = "hydraulics."
 
 
-def _vec(
-    key: str, f: Callable[[np.ndarray], np.ndarray] = lambda v: v
-) -> Callable[[Config], np.ndarray]:
+def _vec(key: str, f: Callable[[np.ndarray], np.ndarray]) -> Callable[[Config], np.ndarray]:
     """The value: ``f`` of a per-cylinder list of the file as a float array (3,)."""
-    return lambda c: f(np.asarray(lookup(c, key), dtype=np.float64))
+    return lambda c: f(np.asarray(c[key], dtype=np.float64))
 
 
 def _h(name: str, unit: str, meaning: str, key: str) -> Field:
-    return field(name, unit, meaning, _H + key, value=_vec(_H + key))
+    return field(name, unit, meaning, _H + key)
 
 
 def _omega(c: Config) -> np.ndarray:
@@ -122,7 +120,7 @@ HYDRAULICS = Layout("hyd", "HYD", "Hydraulics, one row per cylinder", [
               np.asarray(c.hydraulics.cylinder.bore_diameter, dtype=np.float64) ** 2
               - np.asarray(c.hydraulics.cylinder.rod_diameter, dtype=np.float64) ** 2)),
     field("STROKE", "m", "stroke (the caller's: the manipulator geometry owns it)",
-          "manipulator.cyl_stroke", value=_vec("manipulator.cyl_stroke")),
+          "manipulator.cyl_stroke"),
     _h("VOL_A0", "m³", "dead volume of chamber A incl. hoses, V_A at x = 0",
        _CYL + "dead_volume_a"),
     _h("VOL_B0", "m³", "dead volume of chamber B incl. hoses, V_B at x = stroke",

@@ -19,7 +19,7 @@ import numpy as np
 
 from heave_gym._jit import kernel
 from heave_gym.config import Config
-from heave_gym.layout import Field, Layout, field, lookup
+from heave_gym.layout import Field, Layout, field
 
 __all__ = [
     "MECH",
@@ -36,7 +36,7 @@ _M = "manipulator."
 
 def _pick(key: str, i: int, f: Callable[[float], float] = float) -> Callable[[Config], float]:
     """The value: ``f`` of entry ``i`` of a list (or, i = -1, of a scalar) of the file."""
-    return lambda c: f(lookup(c, key) if i < 0 else lookup(c, key)[i])
+    return lambda c: f(c[key] if i < 0 else c[key][i])
 
 
 def _m(name: str, unit: str, meaning: str, key: str, size: int = 1) -> Field:

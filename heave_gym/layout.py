@@ -30,7 +30,7 @@ import numpy as np
 
 from heave_gym.config import Config
 
-__all__ = ["READ_IN_PYTHON", "Field", "Layout", "field", "layouts", "lookup", "markdown"]
+__all__ = ["READ_IN_PYTHON", "Field", "Layout", "field", "layouts", "markdown"]
 
 #: parameter-file leaves (or sections) that reach no packed row, and the module that reads them
 #: (the longest matching prefix names it; ``tests/test_layout.py`` checks that it does)
@@ -53,14 +53,6 @@ READ_IN_PYTHON: dict[str, str] = {
 }
 
 _REGISTRY: dict[str, Layout] = {}
-
-
-def lookup(config: Config, key: str) -> Any:
-    """The value at the dotted parameter-file path ``key`` of a root Config."""
-    node: Any = config
-    for part in key.split("."):
-        node = node[part]
-    return node
 
 
 class Field(NamedTuple):
@@ -156,7 +148,7 @@ class Layout:
         for f, start in zip(self.fields, self.index, strict=True):
             if f.value is None and not f.keys:
                 continue
-            value = f.value(config) if f.value is not None else lookup(config, f.keys[0])
+            value = f.value(config) if f.value is not None else config[f.keys[0]]
             if self.rows and f.size == 1:
                 out[:, start] = value
             else:

@@ -25,15 +25,14 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 from pathlib import Path
 from typing import Any
 
-from tqdm import tqdm
-
 import heave_gym
 from heave_gym.benchmark import run_sweep
+from heave_gym.cli.options import progress_bar
 from heave_gym.evaluation import split_seeds
+from heave_gym.metrics import mean_ci
 from heave_gym.plots import plot_error_budget
 from heave_gym.results import Run, aggregate, write_summary
 
@@ -76,8 +75,6 @@ def markdown(budget: dict[str, dict[str, Any]], preset: str, n_seeds: int, durat
 
 
 def main() -> None:
-    from heave_gym.metrics import mean_ci
-
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=20, help="held-out seeds (default 20)")
     parser.add_argument("--sea-state", default="moderate", help="preset (default moderate)")
@@ -94,16 +91,12 @@ def main() -> None:
     grid = cells(config)
     runs = [Run(c, args.sea_state, k, s) for c in grid for k in ("classical", "passive")
             for s in seeds]  # fmt: skip
-    bar = tqdm(total=len(runs), unit="run", desc="error budget", disable=args.no_progress,
-               file=sys.stderr)  # fmt: skip
-
-    def progress(done: int, total: int) -> None:
-        bar.n = done
-        bar.refresh()
-
-    with bar:
+    update, close = progress_bar(args, "error budget")
+    try:
         records = run_sweep(None, grid, runs, duration, args.out, workers=args.workers,
-                            progress=progress)  # fmt: skip
+                            progress=update)  # fmt: skip
+    finally:
+        close()
     stats = {c: aggregate(records, c, [args.sea_state], ["classical"], seeds)[args.sea_state][
         "classical"] for c in grid}  # fmt: skip
     base = stats["default"]["rms_e"]["values"]

@@ -11,7 +11,7 @@ import pytest
 
 import heave_gym
 from heave_gym.config import ConfigError, load_config
-from heave_gym.layout import READ_IN_PYTHON, Layout, field, layouts, lookup, markdown
+from heave_gym.layout import READ_IN_PYTHON, Layout, field, layouts, markdown
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = Path(heave_gym.__file__).resolve().parent
@@ -101,15 +101,15 @@ def test_each_field_changes_exactly_when_a_leaf_it_names_changes(name: str) -> N
     the fields that change are those that name it, and each of those changes (the declared
     sources are honest)."""
     layout = LAYOUTS[name]
-    switches = {k: not lookup(CONFIG, k) for k in layout.keys()
-                if isinstance(lookup(CONFIG, k), bool)}  # fmt: skip
+    switches = {k: not CONFIG[k] for k in layout.keys()
+                if isinstance(CONFIG[k], bool)}  # fmt: skip
     for key in sorted(layout.keys()):
         naming = {f.name for f in layout.fields if key in f.keys}
         seen: set[str] = set()
         for start in ({}, {k: v for k, v in switches.items() if k != key}):
             config = CONFIG.replace(start)
             base = layout.pack(config)
-            for value in _perturbed(lookup(config, key)):
+            for value in _perturbed(config[key]):
                 try:
                     other = CONFIG.replace({**start, key: value})
                 except ConfigError:  # out of its bounds, or the rates no longer divide
