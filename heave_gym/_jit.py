@@ -41,9 +41,10 @@ from numba import njit
 from numba.core import caching
 
 PACKAGE = Path(__file__).resolve().parent
-#: a module defines compiled functions when a line starts with one of the decorators below
-#: or with numba's own ``@njit`` (the wave-stream kernels)
-_COMPILED = re.compile(rb"^@(kernel|tick|entry|entry_parallel|njit)\b", re.M)
+#: a module defines compiled functions when a line starts with one of the decorators below,
+#: numba's own ``@njit`` (the wave-stream kernels) or ``@intrinsic`` (the controller call), or
+#: ``@compiled`` (a controller step, :mod:`heave_gym.controllers`)
+_COMPILED = re.compile(rb"^@(kernel|tick|entry|entry_parallel|njit|intrinsic|compiled)\b", re.M)
 #: modules compiled code depends on without defining any: these decorators, the row layouts
 _ALWAYS = ("_jit.py", "layout.py")
 
@@ -60,20 +61,38 @@ def package_stamp(package: Path = PACKAGE) -> str:
     return digest.hexdigest()
 
 
+#: files outside the package whose compiled functions depend on it (controllers compiled with
+#: :func:`heave_gym.controllers.compiled`): stamped with the package and their own bytes
+_STAMPED: set[Path] = set()
+
+
+def stamp_file(py_file: str) -> None:
+    """Key the cached functions of ``py_file`` on this package's source and on the file's own
+    bytes (it inlines the package's kernels: an edit to either recompiles it)."""
+    path = Path(py_file).resolve()
+    if PACKAGE not in path.parents:
+        _STAMPED.add(path)
+
+
 class _PackageStamped:
     """A numba cache locator for this package's files, stamped with :func:`package_stamp`
-    (computed once per process: the source the process compiled is the source it loaded)."""
+    (computed once per process: the source the process compiled is the source it loaded),
+    and for the files of :func:`stamp_file`, with that and their own digest."""
 
     _stamp: str | None = None
 
     def get_source_stamp(self) -> str:
         if _PackageStamped._stamp is None:
             _PackageStamped._stamp = package_stamp()
+        path = Path(self._py_file).resolve()
+        if path in _STAMPED:
+            return _PackageStamped._stamp + hashlib.sha256(path.read_bytes()).hexdigest()
         return _PackageStamped._stamp
 
     @classmethod
     def from_function(cls, py_func: Any, py_file: str) -> Any:
-        if PACKAGE not in Path(py_file).resolve().parents:
+        path = Path(py_file).resolve()
+        if PACKAGE not in path.parents and path not in _STAMPED:
             return None
         return super().from_function(py_func, py_file)  # type: ignore[misc]
 

@@ -17,6 +17,7 @@ import numpy as np
 
 from heave_gym import core
 from heave_gym.config import Config
+from heave_gym.controllers import Controller, Selection, resolve
 from heave_gym.plant import Plant
 from heave_gym.randomize import check_ranges
 from heave_gym.simulation import Simulation, start_episode
@@ -44,13 +45,15 @@ class EnvBatch:
         classical: bool | None = None,
         sea_state: str | Sequence[str] | None = None,
         randomize: bool | None = None,
+        controller: str | Controller | Selection = "classical",
         controller_rows: np.ndarray | None = None,
         plant: Config | None = None,
     ) -> None:
         """Arguments as :class:`heave_gym.env.HeaveCompEnv`'s, and for evaluations:
-        ``controller_rows`` (N, N_CP) per-environment controller parameters (ablations side
-        by side; default the configuration's) and ``plant`` the plant's parameters when they
-        differ from the controller's nominal model ``config`` (mechanics and hydraulics)."""
+        ``controller_rows`` (N, controller parameters) per-environment controller parameters
+        (ablations side by side; default the configuration's) and ``plant`` the plant's
+        parameters when they differ from the controller's nominal model ``config`` (mechanics
+        and hydraulics)."""
         check_ranges(config)
         states = [sea_state] if isinstance(sea_state, str) else list(sea_state or [])
         for name in states:
@@ -60,6 +63,7 @@ class EnvBatch:
         mode = config.env.residual_mode if residual_mode is None else residual_mode
         classic = config.env.classical if classical is None else bool(classical)
         self.task = Task(config, mode, classic, residual_scale)
+        self.task.check_controller(resolve(controller).controller)  # before the compile notice
         self.randomize = config.env.randomize.enabled if randomize is None else bool(randomize)
         self.n = n_envs
         rows = {}
@@ -67,8 +71,8 @@ class EnvBatch:
             nominal = Plant(plant, 1)
             rows = {"plant_mech": np.repeat(nominal.mech, n_envs, 0),
                     "plant_hyd": np.repeat(nominal.hyd, n_envs, 0)}  # fmt: skip
-        self.sim = Simulation(config, n_envs, cp=controller_rows, **rows)
-        self.sim.cp[:] = self.task.controller_rows(self.sim.cp)
+        self.sim = Simulation(config, n_envs, cp=controller_rows, controller=controller, **rows)
+        self.sim.cp[:] = self.task.controller_rows(self.sim.cp, self.sim.controller)
         self.dt = float(config.sim.dt_agent)
         self.out = StepOutput.zeros(n_envs, self.task)  # the last step's results, per env
         self.failed = np.zeros(n_envs, bool)  # episodes ended by a numerical failure

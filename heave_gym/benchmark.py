@@ -32,7 +32,7 @@ import numpy as np
 from heave_gym import __version__
 from heave_gym._jit import quiet_compile_notice
 from heave_gym.config import Config, load_config
-from heave_gym.controller import ABLATIONS, pack_controller
+from heave_gym.controllers import resolve, source_digest
 from heave_gym.evaluation import Episode, evaluate
 from heave_gym.io import write_atomic, write_json
 from heave_gym.metrics import METRICS
@@ -77,9 +77,8 @@ def _file_sha256(path: Path) -> str | None:
 
 
 def _episode(config: Config, run: Run) -> Episode:
-    ablation = ABLATIONS[run.controller]
-    cp = pack_controller(config.replace(ablation) if ablation else config)
-    return Episode(run.preset, run.seed, cp, run.key)
+    selection = resolve(run.controller)
+    return Episode(run.preset, run.seed, selection.pack(config), run.key, run.controller)
 
 
 def _work(
@@ -120,13 +119,14 @@ def run_sweep(
     """Run (or resume) ``runs``; returns run key → {"run", "metrics", "digest"} for all of
     them. ``cells`` maps each run's cell to its overrides. ``progress(done, total)`` is called
     as runs finish (those found on disk count as done at once)."""
-    digests = {name: digest(load_config(config_path, overrides=o or None), duration)
-               for name, o in cells.items()}  # fmt: skip
+    cell_digests = {name: digest(load_config(config_path, overrides=o or None), duration)
+                    for name, o in cells.items()}  # fmt: skip
+    digests = {run.key: cell_digests[run.cell] + source_digest(run.controller) for run in runs}
     want_traces = frozenset(traces)
     done: dict[str, dict[str, Any]] = {}
     pending: list[Run] = []
     for run in runs:
-        record = _load(out, run, digests[run.cell])
+        record = _load(out, run, digests[run.key])
         trace_ok = run.key not in want_traces or (
             record is not None and _trace_ok(out, run, record)
         )
@@ -143,7 +143,7 @@ def run_sweep(
 
     def finish(results: list[tuple[Run, dict[str, float], np.ndarray | None]]) -> None:
         for run, metrics, trace in results:
-            record = {"run": run.__dict__, "metrics": metrics, "digest": digests[run.cell]}
+            record = {"run": run.__dict__, "metrics": metrics, "digest": digests[run.key]}
             if trace is not None:
                 write_atomic(_trace_path(out, run), lambda tmp, tr=trace: np.save(tmp, tr))
                 record["trace_sha256"] = _array_sha256(trace)  # the run owns its trace
@@ -263,14 +263,16 @@ def operability_grid(
     seeds: Sequence[int],
     duration: float,
     envelope: str,
+    controller: str = "classical",
 ) -> dict[str, Any]:
-    """The operability map: per metric, the classical controller's mean over ``seeds`` on the
-    grid hs × t1 (rows: hs), with the sweep's settings."""
-    grid: dict[str, Any] = {"hs": list(hs), "t1": list(t1), "seeds": list(seeds),
-                            "duration": duration, "envelope": envelope}  # fmt: skip
+    """The operability map: per metric, the ``controller``'s mean over ``seeds`` on the grid
+    hs × t1 (rows: hs), with the sweep's settings."""
+    grid: dict[str, Any] = {"controller": controller, "hs": list(hs), "t1": list(t1),
+                            "seeds": list(seeds), "duration": duration,
+                            "envelope": envelope}  # fmt: skip
     for metric in ("ratio", "min_margin", "saturation", "rms_e"):
-        grid[metric] = [[aggregate(records, operability_key(h, t), ["moderate"], ["classical"],
-                                   seeds)["moderate"]["classical"][metric]["mean"]
+        grid[metric] = [[aggregate(records, operability_key(h, t), ["moderate"], [controller],
+                                   seeds)["moderate"][controller][metric]["mean"]
                          for t in t1] for h in hs]  # fmt: skip
     return grid
 
@@ -278,7 +280,9 @@ def operability_grid(
 def operability_markdown(grid: dict) -> str:
     """The operability map as a Markdown table: ratio / smallest joint margin / saturation."""
     n = len(grid["seeds"])
-    lines = [f"Classical controller, mean over {n} held-out seed{'' if n == 1 else 's'}, "
+    who = grid.get("controller", "classical")
+    who = "Classical controller" if who == "classical" else f"Controller {who}"
+    lines = [f"{who}, mean over {n} held-out seed{'' if n == 1 else 's'}, "
              f"{grid['duration']:g} s, envelope {grid['envelope']}: compensation ratio / "
              "smallest joint margin / valve saturation.", ""]  # fmt: skip
     lines += ["| Hs (m) \\ T1 (s) | " + " | ".join(f"{t:g}" for t in grid["t1"]) + " |",

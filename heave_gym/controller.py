@@ -27,36 +27,47 @@ the three valve commands. Symbols, once (docs/design.md "The classical controlle
   and the oil they release at each reversal drives the pistons 3-12 % faster than commanded,
   which the task-space loop turns into a ~10 ms lead (README, Known limitations).
 
-The controller uses its own nominal model (``mech``, ``hyd`` rows of the default parameters),
-which may differ from the plant's. A residual ``res`` (N_RES) enters at three levels:
+It is an instance of the controller interface (:mod:`heave_gym.controllers`):
+:data:`CLASSICAL`, step :func:`classical_step`. It uses its own nominal model, the mechanics
+and hydraulics packed into its parameter row (``CP.MECH`` at offset 0, so the row is also a
+mechanics row for the kinematics kernels, and ``CP.HYD``: the three cylinders' rows), which may
+differ from the plant's. A residual ``res`` (N_RES) enters at three levels:
 RES.TASK + 0, 1 adds to ẋ_cmd (m/s), RES.JOINT + 0..2 to q̇_ref, RES.VALVE + 0..2 to u before
 the clip. The flags CP.TASK_ON, CP.JOINT_ON, CP.VALVE_ON drop the classical part of a level
 (pure RL: the residual is then the whole signal there).
 
 Packed rows (tables in docs/design.md, "Packed rows"): the parameters ``cp``
 (:data:`CONTROLLER`, from :func:`pack_controller`), the state ``cs`` (:data:`CONTROLLER_STATE`,
-updated in place each tick: the PI integrators, the global target X_T, the last tick's outputs
-for the observation and the filtered p̄_A) and the residual ``res`` (:data:`RESIDUAL`).
+updated in place each tick: the interface's report (:data:`heave_gym.controllers.REPORT`), the
+PI integrators, the global target X_T, the last tick's intermediate values and the filtered
+p̄_A) and the residual ``res`` (:data:`RESIDUAL`).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import NamedTuple
 
 import numpy as np
 
-from heave_gym._jit import kernel, tick
+from heave_gym._jit import kernel
 from heave_gym.config import Config
-from heave_gym.dynamics import cylinder_kernel
-from heave_gym.hydraulics import valve_opening_for_speed
-from heave_gym.kinematics import jacobian_kernel, tool_position_kernel, tool_velocity_kernel
+from heave_gym.controllers import REPORT, Controller, Start, compiled, register
+from heave_gym.dynamics import Manipulator, cylinder_geometry
+from heave_gym.hydraulics import HYDRAULICS, N_HYD, pack_hydraulics, valve_opening_for_speed
+from heave_gym.kinematics import (
+    MECH_SIZE,
+    MECHANICS,
+    jacobian_terms,
+    tool_position_kernel,
+    tool_velocity_kernel,
+)
 from heave_gym.layout import Layout, field
 from heave_gym.sensors import Y
 
 __all__ = [
     "ABLATIONS",
+    "CLASSICAL",
     "CONTROLLER",
     "CONTROLLER_STATE",
     "CP",
@@ -66,13 +77,11 @@ __all__ = [
     "N_RES",
     "RES",
     "RESIDUAL",
-    "Scratch",
-    "controller_tick",
+    "classical_step",
     "global_reference",
     "global_tool_position",
-    "init_controller_state",
     "pack_controller",
-    "scratch",
+    "pinv_terms",
     "weighted_pinv",
 ]
 
@@ -101,7 +110,17 @@ def _flag(key: str) -> Callable[[Config], float]:
     return lambda c: float(c[key])
 
 
-CONTROLLER = Layout("cp", "CP", "Controller parameters", [
+def _mechanics(c: Config) -> np.ndarray:
+    return Manipulator(c).mech
+
+
+def _hydraulics(c: Config) -> np.ndarray:
+    return pack_hydraulics(c, Manipulator(c).strokes).ravel()
+
+
+CONTROLLER = Layout("cp", "CP", "Classical controller parameters", [
+    field("MECH", "(mechanics row)", "the nominal mechanics (heave_gym.kinematics.MECHANICS)",
+          *sorted(MECHANICS.keys()), size=MECH_SIZE, value=_mechanics),
     field("KP", "1/s", "task-space position gain K_p", _C + "kp"),
     field("KD", "1", "task-space velocity gain K_d", _C + "kd"),
     field("K0", "1/s", "null-space gain k_0 (0 in the no-null-space ablation)", _C + "k0",
@@ -130,20 +149,21 @@ CONTROLLER = Layout("cp", "CP", "Controller parameters", [
           value=lambda c: math.exp(-2.0 * math.pi * c.controller.pressure_cutoff * c.sim.dt_ctrl)),
     field("FFSCALE", "1", "effective valve flow the feed-forward inverts, ÷ nominal",
           _C + "ff_flow_scale", size=3),
+    field("DT", "s", "controller tick dt_ctrl (the PI's integration step)", "sim.dt_ctrl"),
+    field("HYD", "(hydraulics rows)", "the nominal hydraulics, cylinder i's row at "
+          "HYD + i N_HYD (heave_gym.hydraulics.HYDRAULICS)",
+          *sorted(HYDRAULICS.keys() | {_M + "cyl_stroke"}), size=3 * N_HYD, value=_hydraulics),
 ])  # fmt: skip
 CP = CONTROLLER.index
 N_CP = CONTROLLER.size
 
-CONTROLLER_STATE = Layout("cs", "CS", "Controller state", [
+CONTROLLER_STATE = Layout("cs", "CS", "Classical controller state", [
+    *REPORT,  # U, XERR = x_ref − x̂, XDREF = ẋ_ref (30), QDREF = q̇_ref (13)
     field("INT", "1", "PI integrators (in units of u)", size=3),
     field("TARGET", "m", "the global target X_T", size=2),
     field("XREF", "m", "x_ref (29), last tick", size=2),
-    field("XERR", "m", "x_ref − x̂, last tick", size=2),
-    field("XDREF", "m/s", "ẋ_ref (30), last tick", size=2),
-    field("QDREF", "rad/s, rad/s, m/s", "q̇_ref (13), last tick", size=3),
     field("VREF", "m/s", "v_ref (17), last tick", size=3),
     field("UFF", "1", "u_ff (22), last tick", size=3),
-    field("U", "1", "u before the clip, last tick", size=3),
     field("PF", "Pa", "the filtered p̄_A of the feed-forward", size=3),
 ])  # fmt: skip
 CS = CONTROLLER_STATE.index
@@ -175,13 +195,24 @@ def pack_controller(config: Config) -> np.ndarray:
     return CONTROLLER.pack(config)
 
 
-def init_controller_state(target: np.ndarray, p_a: np.ndarray) -> np.ndarray:
-    """Controller state (N_CS,): zero integrators, the global target X_T (2,), and the
-    feed-forward's pressure filter at the piston-side pressures ``p_a`` (3,)."""
+def _start_state(controller: Controller, cp: np.ndarray, start: Start) -> np.ndarray:
+    """Controller state (N_CS,): zero integrators, the global target X_T, and the
+    feed-forward's pressure filter at the piston-side pressures."""
     cs = np.zeros(N_CS)
-    cs[CS.TARGET : CS.TARGET + 2] = target
-    cs[CS.PF : CS.PF + 3] = p_a
+    cs[CS.TARGET : CS.TARGET + 2] = start.target
+    cs[CS.PF : CS.PF + 3] = start.p_a
     return cs
+
+
+def _pure(cp: np.ndarray, mode: str) -> np.ndarray:
+    """Rows with the classical part of ``mode``'s level switched off (pure RL)."""
+    cp = cp.copy()
+    cp[..., getattr(CP, LEVELS[mode] + "_ON")] = 0.0
+    return cp
+
+
+#: residual mode → its level in the residual row (RESIDUAL) and its CP.<level>_ON switch
+LEVELS = {"task_velocity": "TASK", "joint_velocity": "JOINT", "valve": "VALVE"}
 
 
 @kernel
@@ -211,31 +242,58 @@ def global_tool_position(
 
 
 @kernel
-def weighted_pinv(jac: np.ndarray, winv: np.ndarray, out: np.ndarray) -> None:
-    """J_W† = W⁻¹ Jᵀ (J W⁻¹ Jᵀ)⁻¹ of (12) into out (3, 2); ``winv`` is W⁻¹'s diagonal."""
+def pinv_terms(
+    j00: float,
+    j01: float,
+    j02: float,
+    j10: float,
+    j11: float,
+    j12: float,
+    w0: float,
+    w1: float,
+    w2: float,
+) -> tuple[float, float, float, float, float, float]:
+    """J_W† = W⁻¹ Jᵀ (J W⁻¹ Jᵀ)⁻¹ of (12) for J = [[j00, j01, j02], [j10, j11, j12]] and
+    W⁻¹ = diag(w0, w1, w2): its entries (row 0, col 0), (0, 1), (1, 0), ..., (2, 1)."""
     a = b = d = 0.0
-    for i in range(3):
-        a += jac[0, i] * winv[i] * jac[0, i]
-        b += jac[0, i] * winv[i] * jac[1, i]
-        d += jac[1, i] * winv[i] * jac[1, i]
+    a += j00 * w0 * j00
+    b += j00 * w0 * j10
+    d += j10 * w0 * j10
+    a += j01 * w1 * j01
+    b += j01 * w1 * j11
+    d += j11 * w1 * j11
+    a += j02 * w2 * j02
+    b += j02 * w2 * j12
+    d += j12 * w2 * j12
     inv_det = 1.0 / (a * d - b * b)
-    for i in range(3):
-        w0 = winv[i] * jac[0, i]
-        w1 = winv[i] * jac[1, i]
-        out[i, 0] = (w0 * d - w1 * b) * inv_det
-        out[i, 1] = (w1 * a - w0 * b) * inv_det
+    return (
+        (w0 * j00 * d - w0 * j10 * b) * inv_det,
+        (w0 * j10 * a - w0 * j00 * b) * inv_det,
+        (w1 * j01 * d - w1 * j11 * b) * inv_det,
+        (w1 * j11 * a - w1 * j01 * b) * inv_det,
+        (w2 * j02 * d - w2 * j12 * b) * inv_det,
+        (w2 * j12 * a - w2 * j02 * b) * inv_det,
+    )  # fmt: skip
+
+
+@kernel
+def weighted_pinv(jac: np.ndarray, winv: np.ndarray, out: np.ndarray) -> None:
+    """J_W† of (12) into out (3, 2) (:func:`pinv_terms`); ``winv`` is W⁻¹'s diagonal."""
+    t = pinv_terms(jac[0, 0], jac[0, 1], jac[0, 2], jac[1, 0], jac[1, 1], jac[1, 2],
+                   winv[0], winv[1], winv[2])  # fmt: skip
+    out[0, 0], out[0, 1], out[1, 0], out[1, 1], out[2, 0], out[2, 1] = t
 
 
 @kernel
 def _task_command(
-    y: np.ndarray, res: np.ndarray, mech: np.ndarray, cp: np.ndarray, cs: np.ndarray, sc: Scratch
+    q: np.ndarray, qd: np.ndarray, y: np.ndarray, res: np.ndarray, cp: np.ndarray, cs: np.ndarray
 ) -> tuple[float, float]:
     """ẋ_cmd in {b} (task level), writing x_ref, x_ref − x̂ and ẋ_ref into ``cs``."""
     x_ref, y_ref, xd_ref, yd_ref = global_reference(
         cs[CS.TARGET], cs[CS.TARGET + 1], y[Y.H], y[Y.HD], y[Y.PHI], y[Y.PHID], cp[CP.E]
     )
-    x_hat, y_hat = tool_position_kernel(sc.q, mech)
-    xd_hat, yd_hat = tool_velocity_kernel(sc.q, sc.qd, mech)
+    x_hat, y_hat = tool_position_kernel(q, cp)  # cp starts with the mechanics row
+    xd_hat, yd_hat = tool_velocity_kernel(q, qd, cp)
     cs[CS.XREF], cs[CS.XREF + 1] = x_ref, y_ref
     cs[CS.XERR], cs[CS.XERR + 1] = x_ref - x_hat, y_ref - y_hat
     cs[CS.XDREF], cs[CS.XDREF + 1] = xd_ref, yd_ref
@@ -248,54 +306,43 @@ def _task_command(
 
 @kernel
 def _joint_reference(
-    vx: float,
-    vy: float,
-    res: np.ndarray,
-    mech: np.ndarray,
-    cp: np.ndarray,
-    cs: np.ndarray,
-    sc: Scratch,
+    vx: float, vy: float, q: np.ndarray, res: np.ndarray, cp: np.ndarray, cs: np.ndarray
 ) -> None:
     """q̇_ref of (13) into cs[CS.QDREF:]: weighted pseudo-inverse plus null-space motion."""
-    q, jac, pinv = sc.q, sc.jac, sc.pinv
-    jacobian_kernel(q, mech, jac)
-    weighted_pinv(jac, sc.winv, pinv)
+    j00, j01, j02, j10, j11, j12 = jacobian_terms(q, cp)
+    w = CP.WINV
+    p00, p01, p10, p11, p20, p21 = pinv_terms(j00, j01, j02, j10, j11, j12,
+                                              cp[w], cp[w + 1], cp[w + 2])  # fmt: skip
     on = cp[CP.JOINT_ON]
     k0 = cp[CP.K0]
     # q̇_0 = −k_0 ∂h/∂q (15); its projection (I − J_W† J) q̇_0 = q̇_0 − J_W† (J q̇_0)
     g0 = -k0 * cp[CP.HSCALE] * (q[0] - cp[CP.A])
     g1 = -k0 * cp[CP.HSCALE + 1] * (q[1] - cp[CP.A + 1])
     g2 = -k0 * cp[CP.HSCALE + 2] * (q[2] - cp[CP.A + 2])
-    jx = jac[0, 0] * g0 + jac[0, 1] * g1 + jac[0, 2] * g2
-    jy = jac[1, 0] * g0 + jac[1, 1] * g1 + jac[1, 2] * g2
-    for i, g in enumerate((g0, g1, g2)):
-        classical = pinv[i, 0] * (vx - jx) + pinv[i, 1] * (vy - jy) + g
-        cs[CS.QDREF + i] = on * classical + res[RES.JOINT + i]
+    jx = j00 * g0 + j01 * g1 + j02 * g2
+    jy = j10 * g0 + j11 * g1 + j12 * g2
+    cs[CS.QDREF] = on * (p00 * (vx - jx) + p01 * (vy - jy) + g0) + res[RES.JOINT]
+    cs[CS.QDREF + 1] = on * (p10 * (vx - jx) + p11 * (vy - jy) + g1) + res[RES.JOINT + 1]
+    cs[CS.QDREF + 2] = on * (p20 * (vx - jx) + p21 * (vy - jy) + g2) + res[RES.JOINT + 2]
 
 
 @kernel
 def _actuator(
-    i: int,
-    c_i: float,
-    y: np.ndarray,
-    res: np.ndarray,
-    hyd_row: np.ndarray,
-    cp: np.ndarray,
-    cs: np.ndarray,
-    dt: float,
+    i: int, c_i: float, y: np.ndarray, res: np.ndarray, cp: np.ndarray, cs: np.ndarray
 ) -> float:
     """Valve command of joint i (Fig. 5): feed-forward (22) + PI with anti-windup, clipped."""
     v_ref = c_i * cs[CS.QDREF + i]
     v_hat = c_i * y[Y.QD + i]
     a = cp[CP.PALPHA]
     cs[CS.PF + i] = a * cs[CS.PF + i] + (1.0 - a) * y[Y.PA + i]
-    u_ff = cp[CP.FF] * valve_opening_for_speed(v_ref, cs[CS.PF + i], hyd_row) / cp[CP.FFSCALE + i]
+    opening = valve_opening_for_speed(v_ref, cs[CS.PF + i], cp, CP.HYD + i * N_HYD)
+    u_ff = cp[CP.FF] * opening / cp[CP.FFSCALE + i]
     err = v_ref - v_hat
     fb = cp[CP.FB]
     u = cp[CP.VALVE_ON] * (u_ff + fb * (cp[CP.KPV + i] * err + cs[CS.INT + i])) + res[RES.VALVE + i]
     # conditional integration: hold the integrator while saturated and pushing further out
     if not (abs(u) >= 1.0 and u * err > 0.0):
-        cs[CS.INT + i] = min(max(cs[CS.INT + i] + fb * cp[CP.KIV + i] * err * dt, -1.0), 1.0)
+        cs[CS.INT + i] = min(max(cs[CS.INT + i] + fb * cp[CP.KIV + i] * err * cp[CP.DT], -1.0), 1.0)
     if cp[CP.PASSIVE] != 0.0:
         u = 0.0
     cs[CS.VREF + i] = v_ref
@@ -304,50 +351,34 @@ def _actuator(
     return min(max(u, -1.0), 1.0)
 
 
-class Scratch(NamedTuple):
-    """Scratch arrays of :func:`controller_tick`, allocated once per compiled call (no view or
-    allocation per tick)."""
-
-    q: np.ndarray  # (3,) measured joints
-    qd: np.ndarray  # (3,) their rates
-    winv: np.ndarray  # (3,) W⁻¹'s diagonal
-    jac: np.ndarray  # (2, 3)
-    pinv: np.ndarray  # (3, 2)
-    lengths: np.ndarray  # (3,)
-    c: np.ndarray  # (3,) C_ii
-    u: np.ndarray  # (3,) the valve commands, out
-
-
-@kernel
-def scratch() -> Scratch:
-    """Fresh :class:`Scratch`."""
-    return Scratch(np.empty(3), np.empty(3), np.empty(3), np.empty((2, 3)), np.empty((3, 2)),
-                   np.empty(3), np.empty(3), np.empty(3))  # fmt: skip
-
-
-@tick
-def controller_tick(
-    y: np.ndarray,
-    res: np.ndarray,
-    mech: np.ndarray,
-    hyd: tuple[np.ndarray, np.ndarray, np.ndarray],
-    cp: np.ndarray,
-    cs: np.ndarray,
-    dt: float,
-    sc: Scratch,
+@compiled
+def classical_step(
+    y: np.ndarray, res: np.ndarray, cp: np.ndarray, cs: np.ndarray, u: np.ndarray
 ) -> None:
-    """One tick: sensors ``y`` → valve commands ``sc.u`` (3,) in [−1, 1]; updates ``cs``.
+    """One tick of the paper's controller: sensors ``y`` → valve commands ``u`` (3,) in
+    [−1, 1]; updates ``cs`` (the interface of :mod:`heave_gym.controllers`)."""
+    q = y[Y.Q : Y.Q + 3]
+    qd = y[Y.QD : Y.QD + 3]
+    vx, vy = _task_command(q, qd, y, res, cp, cs)
+    _joint_reference(vx, vy, q, res, cp, cs)
+    c1, s1, c2, s2 = math.cos(q[0]), math.sin(q[0]), math.cos(q[1]), math.sin(q[1])
+    _, _, _, k1, k2, k3 = cylinder_geometry(c1, s1, c2, s2, q[2], cp)  # lengths, C_ii (17)
+    u[0] = _actuator(0, k1, y, res, cp, cs)
+    u[1] = _actuator(1, k2, y, res, cp, cs)
+    u[2] = _actuator(2, k3, y, res, cp, cs)
 
-    ``mech``, ``hyd``: the controller's nominal model; ``sc``: :func:`scratch` arrays.
-    """
-    for i in range(3):
-        sc.q[i] = y[Y.Q + i]
-        sc.qd[i] = y[Y.QD + i]
-        sc.winv[i] = cp[CP.WINV + i]
-    vx, vy = _task_command(y, res, mech, cp, cs, sc)
-    _joint_reference(vx, vy, res, mech, cp, cs, sc)
-    c = sc.c
-    cylinder_kernel(sc.q, mech, sc.lengths, c)
-    sc.u[0] = _actuator(0, c[0], y, res, hyd[0], cp, cs, dt)
-    sc.u[1] = _actuator(1, c[1], y, res, hyd[1], cp, cs, dt)
-    sc.u[2] = _actuator(2, c[2], y, res, hyd[2], cp, cs, dt)
+
+#: the paper's controller on the interface of :mod:`heave_gym.controllers`
+CLASSICAL = Controller(
+    "classical",
+    classical_step,
+    CONTROLLER,
+    CONTROLLER_STATE,
+    init_state=_start_state,
+    residual_modes=("valve", "joint_velocity", "task_velocity"),
+    pure=_pure,
+    description="the paper's controller (section 2.3): weighted pseudo-inverse, null-space "
+    "joint-limit avoidance, valve feed-forward and PI",
+)
+for _name, _overrides in ABLATIONS.items():
+    register(CLASSICAL, _name, _overrides)

@@ -26,7 +26,8 @@ import numpy as np
 from numba import prange
 
 from heave_gym._jit import entry, entry_parallel, kernel, tick
-from heave_gym.controller import CS, controller_tick, global_tool_position, scratch
+from heave_gym.controller import global_tool_position
+from heave_gym.controllers import RP, as_controller
 from heave_gym.dynamics import base_frame_acceleration, cylinder_geometry, mass_bias_terms
 from heave_gym.hydraulics import clamp_pressure, cylinder_rates, spool_rates
 from heave_gym.kinematics import MECH, tool_position_kernel
@@ -313,7 +314,7 @@ def advance_open_loop_parallel(
         _advance_one(np.int64(e), x, tables, u, plant)
 
 
-# --- closed loop: sensors → classical controller → valves, every controller tick -------------
+# --- closed loop: sensors → controller → valves, every controller tick -----------------------
 
 LOG_ROW = Layout("log", "LOG", "Tick log (one row per controller tick)", [
     field("E", "m", "true global tool-point error X_T − X at the tick's end", size=2,
@@ -333,6 +334,7 @@ class Loop(NamedTuple):
     pa: np.ndarray
     pb: np.ndarray
     z: np.ndarray
+    u: np.ndarray  # the valve commands the controller writes
 
 
 @tick
@@ -341,19 +343,20 @@ def _log_tick(
     table: np.ndarray,
     k: int,
     cs: np.ndarray,
+    target: np.ndarray,
     mech: np.ndarray,
     q: np.ndarray,
     log: np.ndarray,
 ) -> None:
     """Row k of the log: the true global tool-point error X_T − X(t_{k+1}), the unclipped
-    commands and q (q: scratch)."""
+    commands the controller reports and q (q: scratch)."""
     for i in range(3):
-        log[k, LOG.U + i] = cs[CS.U + i]
+        log[k, LOG.U + i] = cs[RP.U + i]
         log[k, LOG.Q + i] = q[i] = x[X.Q + i]
     xb, yb = tool_position_kernel(q, mech)
     gx, gy = global_tool_position(xb, yb, table[k + 1, 0], table[k + 1, 3], mech[MECH.E])
-    log[k, LOG.E] = cs[CS.TARGET] - gx
-    log[k, LOG.E + 1] = cs[CS.TARGET + 1] - gy
+    log[k, LOG.E] = target[0] - gx
+    log[k, LOG.E + 1] = target[1] - gy
 
 
 @kernel
@@ -371,9 +374,10 @@ class LoopState(NamedTuple):
 
     x: np.ndarray  # (N, NX) plant state
     ss: np.ndarray  # (N, ·) sensor state (heave_gym.sensors.SENSOR_STATE and the MRU ring)
-    cs: np.ndarray  # (N, N_CS) controller state
+    cs: np.ndarray  # (N, ·) controller state (its layout; heave_gym.controllers.REPORT first)
     y: np.ndarray  # (N, N_Y) out: the last sensor vector
     rngs: np.ndarray  # (N, 4) uint64 sensor-noise generators (heave_gym.sensors.rng_pointers)
+    target: np.ndarray  # (N, 2) the global target X_T the tool error is measured from, m
 
 
 class LoopParams(NamedTuple):
@@ -381,10 +385,9 @@ class LoopParams(NamedTuple):
 
     mech: np.ndarray  # (N, MECH_SIZE) the plant's mechanics
     hyd: np.ndarray  # (N, 3, N_HYD) the plant's hydraulics
-    mech_c: np.ndarray  # (N, MECH_SIZE) the controller's nominal model
-    hyd_c: np.ndarray  # (N, 3, N_HYD)
     sp: np.ndarray  # (N, N_SP) sensors
-    cp: np.ndarray  # (N, N_CP) controller
+    ctl: np.ndarray  # (N, 2) uint64 the controller step's addresses (controllers.handles)
+    cp: np.ndarray  # (N, ·) controller parameters (its layout)
     dt_ctrl: float  # s
     n_sub: int  # RK4 steps per controller tick
 
@@ -406,22 +409,14 @@ def _closed_loop_one(
         member_table(waves, e, log.shape[0], drive.tables)
     s = LoopState(*state)
     x, ss, cs, y, table = s.x[e], s.ss[e], s.cs[e], s.y[e], drive.tables[e]
-    bits, res = bit_generator(s.rngs, e), drive.res[e]
-    mech, hyd, mech_c, hyd_c, sp, cp = (
-        p.mech[e],
-        p.hyd[e],
-        p.mech_c[e],
-        p.hyd_c[e],
-        p.sp[e],
-        p.cp[e],
-    )
+    bits, res, target = bit_generator(s.rngs, e), drive.res[e], s.target[e]
+    mech, hyd, sp, cp = p.mech[e], p.hyd[e], p.sp[e], p.cp[e]
+    step = as_controller(p.ctl, e)
     dt_ctrl, n_sub = p.dt_ctrl, p.n_sub
     ws = workspace()
-    lp = Loop(np.empty(N_Y), np.empty(3), np.empty(3), np.empty(N_NOISE))
-    sc = scratch()
+    lp = Loop(np.empty(N_Y), np.empty(3), np.empty(3), np.empty(N_NOISE), np.zeros(3))
     rows = (hyd[0], hyd[1], hyd[2])
-    rows_c = (hyd_c[0], hyd_c[1], hyd_c[2])
-    q, qd, pa, pb, base, zk, yk, u = ws.q, ws.qd, lp.pa, lp.pb, ws.base, lp.z, lp.y, sc.u
+    q, qd, pa, pb, base, zk, yk, u = ws.q, ws.qd, lp.pa, lp.pb, ws.base, lp.z, lp.y, lp.u
     for k in range(log.shape[0]):  # copies, not views: no reference count in the tick loop
         for i in range(3):
             q[i] = x[X.Q + i]
@@ -432,9 +427,9 @@ def _closed_loop_one(
             base[j] = table[k, j]
         draw_noise(bits, zk)
         measure(q, qd, pa, pb, base, zk, sp, ss, yk)
-        controller_tick(yk, res, mech_c, rows_c, cp, cs, dt_ctrl, sc)
+        step(yk, res, cp, cs, u)
         rk4_tick(x, table, k, u, mech, rows, dt_ctrl, n_sub, ws)
-        _log_tick(x, table, k, cs, mech, q, log)
+        _log_tick(x, table, k, cs, target, mech, q, log)
         if not finite(x):
             log[k + 1 :] = np.nan
             break
@@ -448,8 +443,9 @@ def advance_closed_loop(
     """Advance a batch in place over ``n = log.shape[1]`` controller ticks, closed loop.
 
     Each tick: the sensors sample the true state and the base at the tick's start
-    (:func:`heave_gym.sensors.measure`), the controller computes the valve commands
-    (:func:`heave_gym.controller.controller_tick`, the residual held over the call), and
+    (:func:`heave_gym.sensors.measure`), the controller computes the valve commands (the
+    environment's controller step, :mod:`heave_gym.controllers`, the residual held over the
+    call), and
     the plant advances ``n_sub`` RK4 steps. A non-finite state stops that environment (the
     rest of its log is NaN). ``state``, ``params``, ``drive``: a :class:`LoopState`,
     :class:`LoopParams` and :class:`LoopInput` (shapes there; each environment's noise

@@ -14,7 +14,7 @@ from gymnasium.error import ResetNeeded
 
 from heave_gym.batch import FAILURE, EnvBatch
 from heave_gym.config import Config, load_config
-from heave_gym.controller import CS
+from heave_gym.controllers import Controller
 
 __all__ = ["HeaveCompEnv", "make_config"]
 
@@ -45,9 +45,13 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
     irregular sea. The task is global fixation: keep the tool point where it was in the global
     frame when the episode started. The paper's classical controller (weighted pseudo-inverse,
     null-space joint-limit avoidance, valve feed-forward and PI, at 1 kHz on sensor values)
-    runs underneath; the agent's action is a residual on top of it. Each ``step`` advances one
-    agent period (``sim.dt_agent``, 20 ms: 20 controller ticks, 60 physics steps) in one
-    compiled call.
+    runs underneath by default; the agent's action is a residual on top of it. ``controller``
+    runs another one instead: an ablation of the paper's (``"pi_only"``, ...), a registered
+    name, or a controller of one's own by import path (``"my_pkg.module:MyController"``,
+    ``"path/to/file.py:MyController"``; :mod:`heave_gym.controllers`). A controller other than
+    the paper's takes the residual modes it declares (the example's: ``"valve"``). Each
+    ``step`` advances one agent period (``sim.dt_agent``, 20 ms: 20 controller ticks, 60
+    physics steps) in one compiled call.
 
     ## Action Space
 
@@ -69,8 +73,9 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ## Observation Space
 
-    ``Box(-10, 10, (26 + n,), float32)``, built only from sensor values and the classical
-    controller's outputs of the last controller tick, normalised to O(1) and clipped to ±10:
+    ``Box(-10, 10, (26 + n,), float32)``, built only from sensor values and the controller's
+    report of the last controller tick (:data:`heave_gym.controllers.REPORT`), normalised to
+    O(1) and clipped to ±10:
 
     | index    | observation                                      | normalisation             |
     |----------|--------------------------------------------------|---------------------------|
@@ -122,6 +127,7 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
     | classical      | None    | False: the action is the whole command (pure RL)          |
     | sea_state      | None    | "calm", "moderate", "rough", or a list: one per episode   |
     | randomize      | None    | domain randomisation on/off (``env.randomize.enabled``)   |
+    | controller     | classical | the controller under the action, by name or import path   |
     | render_mode    | None    | "rgb_array" or "human" (a side view, below)               |
     | **overrides    |         | parameters by key, ``__`` for dots: ``sim__dt_agent=0.04`` |
 
@@ -152,6 +158,7 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
         classical: bool | None = None,
         sea_state: str | Sequence[str] | None = None,
         randomize: bool | None = None,
+        controller: str | Controller = "classical",
         render_mode: str | None = None,
         **overrides: Any,
     ) -> None:
@@ -160,7 +167,7 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
         self.config = make_config(config, overrides)
         self.batch = EnvBatch(
             self.config, 1, residual_mode=residual_mode, residual_scale=residual_scale,
-            classical=classical, sea_state=sea_state, randomize=randomize,
+            classical=classical, sea_state=sea_state, randomize=randomize, controller=controller,
         )  # fmt: skip
         self.render_mode = render_mode
         self.action_space = self.batch.task.action_space
@@ -223,7 +230,7 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
         sim = self.batch.sim
         t = float(self.batch.steps[0] * self.dt)
         frame = self._renderer.frame(
-            sim.plant.joint_positions()[0], sim.motions[0](t), sim.cs[0, CS.TARGET : CS.TARGET + 2],
+            sim.plant.joint_positions()[0], sim.motions[0](t), sim.target[0],
             np.array(self._trace).reshape(-1, 2), t,
         )  # fmt: skip
         if self.render_mode == "human":

@@ -13,7 +13,7 @@ process.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -21,7 +21,7 @@ import numpy as np
 from heave_gym import core
 from heave_gym.batch import EnvBatch
 from heave_gym.config import Config
-from heave_gym.controller import pack_controller
+from heave_gym.controllers import Controller, Selection, resolve
 from heave_gym.metrics import HeaveResponse, error_metrics, heave_response, joint_margin
 from heave_gym.simulation import Simulation, start_episode
 
@@ -75,13 +75,15 @@ def episode_steps(config: Config, duration: float | None) -> int:
 
 @dataclass(frozen=True)
 class Episode:
-    """One run: sea-state ``preset``, wave ``seed``, packed controller ``cp`` (N_CP,; None:
-    the configuration's controller)."""
+    """One run: sea-state ``preset``, wave ``seed``, the ``controller`` (a name or import
+    path, :func:`heave_gym.controllers.resolve`) and its packed parameters ``cp`` (None: from
+    the configuration, with the selection's overrides)."""
 
     preset: str
     seed: int
     cp: np.ndarray | None = None
     label: str = ""
+    controller: str | Controller | Selection = "classical"
 
 
 @dataclass
@@ -147,13 +149,14 @@ def _batch(
 ) -> list[EpisodeResult]:
     """One batch of ``episodes`` in one :class:`~heave_gym.batch.EnvBatch`."""
     n = len(episodes)
+    selection = resolve(episodes[0].controller)
     cps = [ep.cp for ep in episodes]
     cp = (
         None
         if all(c is None for c in cps)
-        else np.stack([pack_controller(config) if c is None else c for c in cps])
+        else np.stack([selection.pack(config) if c is None else c for c in cps])
     )
-    batch = EnvBatch(config, n, controller_rows=cp, **env_kwargs)
+    batch = EnvBatch(config, n, controller=selection, controller_rows=cp, **env_kwargs)
     unused = np.random.default_rng(0)  # the options fix every episode
     for i, ep in enumerate(episodes):
         batch.reset_env(i, unused, {"wave_seed": int(ep.seed), "sea_state": ep.preset})
@@ -175,7 +178,8 @@ def _batch(
         if tick is not None:
             tick(n)
     return [EpisodeResult(ep if ep.cp is not None else Episode(ep.preset, ep.seed,
-                                                                batch.sim.cp[i], ep.label),
+                                                                batch.sim.cp[i], ep.label,
+                                                                ep.controller),
                           rec.metrics(i), rec.trace[i])
             for i, ep in enumerate(episodes)]  # fmt: skip
 
@@ -195,9 +199,11 @@ def evaluate(
 ) -> list[EpisodeResult]:
     """Run ``episodes`` under ``policy`` (None: the controller alone, a zero residual), in
     batches of ``batch`` environments, for ``duration`` s (default ``sim.episode_duration``);
-    metrics after the ramp-in (``waves.ramp_time``), in the episodes' order.
+    metrics after the ramp-in (``waves.ramp_time``), in the episodes' order. Episodes of
+    different controllers run in separate batches (a batch has one controller).
 
-    ``env_kwargs`` are the environment's (residual_mode, residual_scale, classical); with no
+    ``env_kwargs`` are the environment's (residual_mode, residual_scale, classical,
+    controller: then every episode runs that controller); with no
     policy the controller runs alone (``classical`` True). ``randomize``: domain
     randomisation of each episode's plant (seeded by the episode). ``plant``: the plant's
     parameters when they differ from the controller's nominal model ``config`` (mechanics and
@@ -205,16 +211,26 @@ def evaluate(
     every agent step of a batch of n environments (progress).
     """
     n_steps = episode_steps(config, duration)
+    controller = env_kwargs.pop("controller", None)
+    if controller is not None:  # the environment's controller: every episode runs it
+        episodes = [replace(ep, controller=controller) for ep in episodes]
     if policy is None:
         env_kwargs = {**env_kwargs, "classical": True}
     if plant is not None:
         env_kwargs["plant"] = plant
-    results: list[EpisodeResult] = []
-    for start in range(0, len(episodes), batch):
-        chunk = episodes[start : start + batch]
-        results += _batch(config, chunk, policy, n_steps, keep_trace, tick,
-                          {**env_kwargs, "randomize": randomize})  # fmt: skip
-    return results
+    groups: dict[Any, list[int]] = {}
+    for i, ep in enumerate(episodes):
+        key = ep.controller if isinstance(ep.controller, str) else id(ep.controller)
+        groups.setdefault(key, []).append(i)
+    results: list[EpisodeResult | None] = [None] * len(episodes)
+    for members in groups.values():
+        for start in range(0, len(members), batch):
+            chunk = members[start : start + batch]
+            done = _batch(config, [episodes[i] for i in chunk], policy, n_steps, keep_trace,
+                          tick, {**env_kwargs, "randomize": randomize})  # fmt: skip
+            for i, result in zip(chunk, done, strict=True):
+                results[i] = result
+    return results  # type: ignore[return-value]
 
 
 #: the window :func:`sinusoid_response` fits, s: after the 5 s ramp-in and the loop's transient

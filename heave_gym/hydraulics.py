@@ -327,17 +327,22 @@ def clamp_pressure(p: float, row: np.ndarray) -> float:
 
 
 @kernel
-def valve_opening_for_speed(v: float, p_a: float, row: np.ndarray) -> float:
+def valve_opening_for_speed(v: float, p_a: float, row: np.ndarray, at: int = 0) -> float:
     """Feed-forward spool opening for piston speed v at measured p_A, eq (22) (unclipped).
 
     u = A_A v / Q_N · √(Δp_N/Δp), Δp from (21): p_S − p_A for v ≥ 0, p_A − p_T for v < 0,
     guarded from below by HYD.FF_DP_MIN so u stays finite as Δp → 0 (and when it reverses).
+    The cylinder's hydraulics row starts at ``row[at]`` (a row inside a longer one).
     """
     if v >= 0.0:
-        dp = row[HYD.P_SUPPLY] - p_a
+        dp = row[at + HYD.P_SUPPLY] - p_a
     else:
-        dp = p_a - row[HYD.P_TANK]
-    return row[HYD.AREA_A] * v / (row[HYD.K_VALVE] * math.sqrt(max(dp, row[HYD.FF_DP_MIN])))
+        dp = p_a - row[at + HYD.P_TANK]
+    return (
+        row[at + HYD.AREA_A]
+        * v
+        / (row[at + HYD.K_VALVE] * math.sqrt(max(dp, row[at + HYD.FF_DP_MIN])))
+    )
 
 
 def steady_motion(u: float, force: float, row: np.ndarray) -> tuple[float, float, float]:

@@ -104,20 +104,24 @@ def tool_position_kernel(q: np.ndarray, mech: np.ndarray) -> tuple[float, float]
 
 
 @kernel
-def jacobian_kernel(q: np.ndarray, mech: np.ndarray, jac: np.ndarray) -> None:
-    """Tool-point Jacobian J = ∂f/∂q of (5), entries as printed in the paper, into jac (2, 3)."""
+def jacobian_terms(
+    q: np.ndarray, mech: np.ndarray
+) -> tuple[float, float, float, float, float, float]:
+    """Tool-point Jacobian J = ∂f/∂q of (5), entries as printed in the paper, row by row:
+    J[0, 0], J[0, 1], J[0, 2], J[1, 0], J[1, 1], J[1, 2]."""
     l1 = mech[MECH.L1]
     reach = mech[MECH.L2] + q[2]
     c1 = math.cos(q[0])
     s1 = math.sin(q[0])
     c12 = math.cos(q[0] - q[1])
     s12 = math.sin(q[0] - q[1])
-    jac[0, 0] = -l1 * s1 - s12 * reach
-    jac[0, 1] = s12 * reach
-    jac[0, 2] = c12
-    jac[1, 0] = l1 * c1 + c12 * reach
-    jac[1, 1] = -c12 * reach
-    jac[1, 2] = s12
+    return -l1 * s1 - s12 * reach, s12 * reach, c12, l1 * c1 + c12 * reach, -c12 * reach, s12
+
+
+@kernel
+def jacobian_kernel(q: np.ndarray, mech: np.ndarray, jac: np.ndarray) -> None:
+    """:func:`jacobian_terms` into jac (2, 3)."""
+    jac[0, 0], jac[0, 1], jac[0, 2], jac[1, 0], jac[1, 1], jac[1, 2] = jacobian_terms(q, mech)
 
 
 @kernel

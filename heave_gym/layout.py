@@ -23,6 +23,7 @@ This module is part of what every cached kernel depends on (:func:`heave_gym._ji
 from __future__ import annotations
 
 import collections
+import sys
 from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple
 
@@ -119,9 +120,10 @@ class Layout:
         self.fields, self.rows, self.tail = tuple(fields), rows, tail
         self.size = start
         self.index = collections.namedtuple(f"{index_name}Index", names)(*offsets)
-        if name in _REGISTRY:
-            raise ValueError(f"layout {name}: declared twice")
-        _REGISTRY[name] = self
+        if sys._getframe(1).f_globals.get("__name__", "").startswith("heave_gym."):
+            if name in _REGISTRY:  # the package's rows (documented); a user's are not kept
+                raise ValueError(f"layout {name}: declared twice")
+            _REGISTRY[name] = self
 
     def field(self, name: str) -> Field:
         """The field called ``name``."""
@@ -173,6 +175,7 @@ class Layout:
 
 def layouts() -> dict[str, Layout]:
     """Every declared layout, by name (importing the modules that declare them)."""
+    import heave_gym.controller
     import heave_gym.core
     import heave_gym.task  # noqa: F401
 

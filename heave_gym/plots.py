@@ -405,8 +405,10 @@ def plot_operability(grid: Mapping[str, Any], path: Path) -> Path:
         ax.set_xlabel("full-scale mean period $T_1$ (s)")
         ax.set_ylabel("full-scale significant wave height $H_s$ (m)")
         ax.set_title(title, fontsize=10)
+    who = grid.get("controller", "classical")
     fig.suptitle(
-        f"Operability: hatched cells break the controller (ratio < {BREAK_RATIO:g}, "
+        f"Operability{'' if who == 'classical' else ' of ' + who}: hatched cells break the "
+        f"controller (ratio < {BREAK_RATIO:g}, "
         f"margin ≤ {BREAK_MARGIN:g} or saturation > {100 * BREAK_SATURATION:g} %); "
         "grey: no data"
     )

@@ -31,7 +31,8 @@ class Run:
 
     @property
     def key(self) -> str:
-        return f"{self.cell}/{self.preset}/{self.controller}/seed_{self.seed:06d}"
+        name = self.controller.replace(":", ".")  # an import path: no colon in a file name
+        return f"{self.cell}/{self.preset}/{name}/seed_{self.seed:06d}"
 
 
 def aggregate(

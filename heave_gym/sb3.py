@@ -96,4 +96,11 @@ class HeaveCompVecEnv(VecEnv):
         return [indices] if isinstance(indices, int) else list(indices)
 
 
-_BATCH_ARGS = ("residual_mode", "residual_scale", "classical", "sea_state", "randomize")
+_BATCH_ARGS = (
+    "residual_mode",
+    "residual_scale",
+    "classical",
+    "sea_state",
+    "randomize",
+    "controller",
+)

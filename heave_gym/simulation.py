@@ -16,13 +16,8 @@ import numpy as np
 from heave_gym import core
 from heave_gym._jit import compile_notice
 from heave_gym.config import Config, steps_per
-from heave_gym.controller import (
-    N_CS,
-    N_RES,
-    global_tool_position,
-    init_controller_state,
-    pack_controller,
-)
+from heave_gym.controller import N_RES, global_tool_position
+from heave_gym.controllers import Controller, Selection, Start, handles, resolve
 from heave_gym.kinematics import MECH
 from heave_gym.plant import Plant
 from heave_gym.randomize import Draw, apply_draw, draw
@@ -44,10 +39,12 @@ def episode_rngs(
 class Simulation:
     """N closed-loop environments advanced by one compiled call per :meth:`run`.
 
+    ``controller`` (a name, an import path, a :class:`~heave_gym.controllers.Controller` or
+    :class:`~heave_gym.controllers.Selection`; default the paper's) runs in every environment.
     ``plant_mech`` (N, MECH_SIZE), ``plant_hyd`` (N, 3, N_HYD), ``sp`` (N, N_SP) and ``cp``
-    (N, N_CP) give per-environment plant, sensor and controller parameters (domain
-    randomisation, ablations side by side); by default every row is the configuration's.
-    The controller always uses the configuration's nominal mechanics and hydraulics.
+    (N, controller parameters) give per-environment plant, sensor and controller parameters
+    (domain randomisation, ablations side by side); by default every row is the
+    configuration's (the controller's packed from it, with the selection's overrides).
     """
 
     def __init__(
@@ -59,8 +56,11 @@ class Simulation:
         plant_hyd: np.ndarray | None = None,
         sp: np.ndarray | None = None,
         cp: np.ndarray | None = None,
+        controller: str | Controller | Selection = "classical",
     ) -> None:
         self.config = config
+        self.selection = resolve(controller)
+        self.controller = ctl = self.selection.controller
         self.plant = Plant(config, n_envs, mech=plant_mech, hyd=plant_hyd)
         self.n_envs = n = self.plant.n_envs
         compile_notice(parallel=n > 1)
@@ -68,18 +68,17 @@ class Simulation:
         self.ticks_per_agent = steps_per(
             config.sim.dt_agent, config.sim.dt_ctrl, "sim.dt_agent", "sim.dt_ctrl"
         )
-        nominal = Plant(config, 1)
-        self.mech_c = np.repeat(nominal.mech, n, axis=0)
-        self.hyd_c = np.repeat(nominal.hyd, n, axis=0)
+        self.mech_nominal = Plant(config, 1).mech[0]  # where the target is measured from
         self.base_mech = self.plant.mech.copy()  # the plant rows episodes start from
         self.base_hyd = self.plant.hyd.copy()
         self.sp_nominal = pack_sensors(config)
         self.sp = self._rows(sp, self.sp_nominal, "sp")
         self.base_sp = self.sp.copy()
-        self.cp = self._rows(cp, pack_controller(config), "cp")
+        self.cp = self._rows(cp, self.selection.pack(config), "cp")
         slots = int(self.sp[:, S.LATENCY].max()) + 1
         self.ss = np.zeros((n, SS.RING + 4 * slots))
-        self.cs = np.zeros((n, N_CS))
+        self.cs = np.zeros((n, ctl.state.size))
+        self.target = np.zeros((n, 2))  # the global target X_T of each episode, m
         self.y = np.zeros((n, N_Y))
         self.res = np.zeros((n, N_RES))
         # each environment's sensor-noise generator, and its pointers the kernel draws through
@@ -87,8 +86,9 @@ class Simulation:
         self._rng_pointers = np.stack([rng_pointers(g) for g in self._rngs])
         # the closed loop's bundles, built once: none of their arrays is ever reassigned
         p = self.plant
-        self.loop = core.LoopState(p.x, self.ss, self.cs, self.y, self._rng_pointers)
-        self.params = core.LoopParams(p.mech, p.hyd, self.mech_c, self.hyd_c, self.sp, self.cp,
+        self.loop = core.LoopState(p.x, self.ss, self.cs, self.y, self._rng_pointers,
+                                   self.target)  # fmt: skip
+        self.params = core.LoopParams(p.mech, p.hyd, self.sp, handles(ctl, n), self.cp,
                                       self.dt_ctrl, p.n_sub)  # fmt: skip
         self._loop_args, self._param_args = tuple(self.loop), tuple(self.params)
         self.motions: list[BaseMotion | None] = [None] * n
@@ -98,19 +98,31 @@ class Simulation:
         self.ready = False  # every environment has one: run() may be called
         self._tables = np.empty((n, 0, 6))
 
+    def __getstate__(self) -> dict:
+        """The controller travels as its name (its layouts hold functions, its step compiled
+        code), resolved again on the other side."""
+        state = self.__dict__.copy()
+        state["selection"], state["controller"] = self.selection.name, None
+        return state
+
     def __setstate__(self, state: dict) -> None:
         """Unpickled or deep-copied: the generators are new objects, so point the kernel at
-        them (the pointers copied along would still name the original's)."""
+        them (the pointers copied along would still name the original's), and the controller
+        is resolved by name and its step's addresses taken in this process."""
         self.__dict__.update(state)
+        self.selection = resolve(state["selection"])
+        self.controller = self.selection.controller
         self._rng_pointers[:] = np.stack([rng_pointers(g) for g in self._rngs])  # the bundle's
+        self.params.ctl[:] = handles(self.controller, self.n_envs)
 
     def _rows(self, given: np.ndarray | None, nominal: np.ndarray, name: str) -> np.ndarray:
         if given is None:
             return np.repeat(nominal[None], self.n_envs, axis=0)
         rows = np.array(given, dtype=np.float64)
         if rows.shape != (self.n_envs, nominal.size):
+            what = f" (controller {self.selection.name!r})" if name == "cp" else ""
             raise ValueError(
-                f"{name}: expected shape {(self.n_envs, nominal.size)}, got {rows.shape}"
+                f"{name}: expected shape {(self.n_envs, nominal.size)}{what}, got {rows.shape}"
             )
         return rows
 
@@ -145,8 +157,11 @@ class Simulation:
         self.plant.reset(q0, env)
         pressures = self.plant.cylinder_pressures()[env]  # (3, 2): p_A, p_B
         xb, yb = self.plant.manipulator.tool_position(q0)
-        target = global_tool_position(xb, yb, base0[0], base0[3], self.mech_c[env, MECH.E])
-        self.cs[env] = init_controller_state(np.array(target), pressures[:, 0])
+        self.target[env] = global_tool_position(xb, yb, base0[0], base0[3],
+                                                self.mech_nominal[MECH.E])  # fmt: skip
+        start = Start(q0.copy(), self.target[env].copy(), np.asarray(base0, np.float64).copy(),
+                      pressures[:, 0].copy(), pressures[:, 1].copy())  # fmt: skip
+        self.cs[env] = self.controller.start_state(self.cp[env], start)
         ss = init_sensor_state(self.sp[env], q0, np.zeros(3), base0)
         self.ss[env] = 0.0
         self.ss[env, : ss.size] = ss

@@ -18,16 +18,16 @@ from heave_gym import controller as ctl
 from heave_gym import core
 from heave_gym._jit import entry, kernel
 from heave_gym.config import Config, ConfigError
+from heave_gym.controllers import RP, Controller
 from heave_gym.layout import Layout, field
 from heave_gym.sensors import MEASUREMENT, N_Y
 
 __all__ = ["MODES", "N_OBS", "OBS", "OBSERVATION", "OBS_CLIP", "REWARD", "RW", "StepOutput",
            "Task", "observation_names"]  # fmt: skip
 
-_LEVEL = {"task_velocity": "TASK", "joint_velocity": "JOINT", "valve": "VALVE"}
 #: residual mode → (first index in the residual row, action size)
 MODES = {mode: (getattr(ctl.RES, name), ctl.RESIDUAL.field(name).size)
-         for mode, name in _LEVEL.items()}  # fmt: skip
+         for mode, name in ctl.LEVELS.items()}  # fmt: skip
 OBS_CLIP = 10.0  # the observation space is [-OBS_CLIP, OBS_CLIP]^n; values are clipped to it
 #: a step whose reward exceeds this in size ends as a numerical failure: the state is still
 #: finite but diverging (a tool error of kilometres), and float32 (SB3's buffers) ends at 3e38
@@ -70,7 +70,8 @@ class Task:
     """Action, observation and reward of N environments for one residual ``mode``.
 
     ``scale`` overrides the action scale (a float or one value per action entry); by default
-    it is ``env.residual_scale.<mode>`` (residual) or ``env.pure_scale.<mode>`` (pure RL).
+    it is ``env.residual_scale.<mode>`` (residual) or ``env.pure_scale.<mode>`` (pure RL), for
+    the modes of :data:`MODES`: valve, joint_velocity, task_velocity.
     """
 
     def __init__(
@@ -119,13 +120,23 @@ class Task:
 
     # --- control ---------------------------------------------------------------------------
 
-    def controller_rows(self, cp: np.ndarray) -> np.ndarray:
-        """Controller rows with the classical part of the action's level switched off when
+    def check_controller(self, controller: Controller) -> None:
+        """A ConfigError when ``controller`` does not support the residual mode, or has no
+        switch for pure RL (``classical=False``)."""
+        if self.mode not in controller.residual_modes:
+            raise ConfigError(f"env.residual_mode: controller {controller.name!r} takes the "
+                              f"residual modes {', '.join(controller.residual_modes)}, "
+                              f"not {self.mode!r}")  # fmt: skip
+        if not self.classical and controller.pure is None:
+            raise ConfigError(f"env.classical: False (pure RL) needs a controller that can "
+                              f"switch its {self.mode} level off; "
+                              f"{controller.name!r} cannot")  # fmt: skip
+
+    def controller_rows(self, cp: np.ndarray, controller: Controller) -> np.ndarray:
+        """Controller rows with the controller's part of the action's level switched off when
         ``classical`` is False (pure RL)."""
-        cp = cp.copy()
-        if not self.classical:
-            cp[:, getattr(ctl.CP, _LEVEL[self.mode] + "_ON")] = 0.0
-        return cp
+        self.check_controller(controller)
+        return cp.copy() if self.classical else controller.pure(cp, self.mode)
 
     def check_action(self, action: np.ndarray, n_envs: int | None) -> np.ndarray:
         """float64 actions of shape (size,) or (N, size), clipped to [-1, 1], or ValueError."""
@@ -222,12 +233,12 @@ def _observe_row(
     """One observation row (table of :mod:`heave_gym.env`): normalised, finite, clipped."""
     for i in range(N_Y):  # the observation starts with the sensor vector, in its order
         raw[OBS.Q + i] = y[i]
-    for i in range(2):
-        raw[OBS.XERR + i] = cs[ctl.CS.XERR + i]
-        raw[OBS.XDREF + i] = cs[ctl.CS.XDREF + i]
+    for i in range(2):  # the controller's report (heave_gym.controllers.REPORT)
+        raw[OBS.XERR + i] = cs[RP.XERR + i]
+        raw[OBS.XDREF + i] = cs[RP.XDREF + i]
     for i in range(3):
-        raw[OBS.QDREF + i] = cs[ctl.CS.QDREF + i]
-        raw[OBS.U + i] = min(max(cs[ctl.CS.U + i], -1.0), 1.0)
+        raw[OBS.QDREF + i] = cs[RP.QDREF + i]
+        raw[OBS.U + i] = min(max(cs[RP.U + i], -1.0), 1.0)
     for i in range(prev.size):
         raw[N_OBS + i] = prev[i]
     offset, inv_scale = params.offset, params.inv_scale

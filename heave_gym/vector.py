@@ -26,6 +26,7 @@ from gymnasium.vector.utils import batch_space
 
 from heave_gym.batch import EnvBatch
 from heave_gym.config import Config
+from heave_gym.controllers import Controller
 from heave_gym.env import make_config
 
 __all__ = ["HeaveCompVectorEnv", "seed_list"]
@@ -60,6 +61,7 @@ class HeaveCompVectorEnv(gym.vector.VectorEnv):
         classical: bool | None = None,
         sea_state: str | Sequence[str] | None = None,
         randomize: bool | None = None,
+        controller: str | Controller = "classical",
         render_mode: str | None = None,
         **overrides: Any,
     ) -> None:
@@ -72,7 +74,7 @@ class HeaveCompVectorEnv(gym.vector.VectorEnv):
         self.batch = EnvBatch(
             self.config, self.num_envs, residual_mode=residual_mode,
             residual_scale=residual_scale, classical=classical, sea_state=sea_state,
-            randomize=randomize,
+            randomize=randomize, controller=controller,
         )  # fmt: skip
         self.single_action_space = self.batch.task.action_space
         self.single_observation_space = self.batch.task.observation_space

@@ -1,6 +1,7 @@
 """Speed of HeaveComp-v0 beside Gymnasium's Reacher-v5 (MuJoCo), measured in one process.
 
-    python scripts/bench_env.py [--steps N] [--repeats R] [--against OTHER_CHECKOUT]
+    python scripts/bench_env.py [--steps N] [--repeats R] [--controller SPEC]
+                                [--against OTHER_CHECKOUT]
 
 Prints steps per second and real-time factor (simulated s per wall s) of
 ``gym.make("HeaveComp-v0")`` stepped with zero action, of the vectorized env
@@ -10,7 +11,10 @@ over the batch; N = 64 also on one numba thread, the control), and of
 goals are stated in: of the medians over repeats, and the median of the per-repeat ratios (the
 repeats interleave the candidates, so each pair is timed within about 0.1 s and machine load
 hits both alike). The control's ratio, two threads over one, is what the second core gave
-during the run. Each timing is about ``--steps`` env-steps. Needs the ``bench`` extra
+during the run. ``--controller SPEC`` (a name or import path, :mod:`heave_gym.controllers`)
+adds the single env and the N = 64 batch with that controller, interleaved with the others,
+and the cost of a step with it over one with the paper's controller. Each timing is about
+``--steps`` env-steps. Needs the ``bench`` extra
 (``pip install -e ".[bench]"``) for MuJoCo; without it the Reacher rows are skipped.
 
 ``--against OTHER_CHECKOUT`` compares two versions of heave-gym instead (a refactor must not
@@ -59,10 +63,10 @@ def stepper(env: gym.Env | gym.vector.VectorEnv, threads: int) -> Callable[[int]
 Candidate = tuple[gym.Env | gym.vector.VectorEnv, int, float, int]
 
 
-def candidates() -> dict[str, Candidate]:
+def candidates(controller: str | None) -> dict[str, Candidate]:
     """name → (env, envs per step, agent period, numba threads). The N = 64 batch on one
     thread is the control: its paired ratio to two threads is what the machine's second core
-    gave during the run."""
+    gave during the run. ``controller``: two more rows with it."""
     out: dict[str, Candidate] = {}
     cores = numba.config.NUMBA_NUM_THREADS
     single = gym.make("HeaveComp-v0")
@@ -71,6 +75,12 @@ def candidates() -> dict[str, Candidate]:
         vec = gym.make_vec("HeaveComp-v0", num_envs=n, vectorization_mode="vector_entry_point")
         name = f"HeaveComp-v0 vector, N = {n}" + (", 1 thread" if threads != cores else "")
         out[name] = (vec, n, vec.unwrapped.dt, threads)
+    if controller is not None:
+        single = gym.make("HeaveComp-v0", controller=controller)
+        out[f"{SINGLE}, {controller}"] = (single, 1, single.unwrapped.dt, cores)
+        vec = gym.make_vec("HeaveComp-v0", num_envs=64, vectorization_mode="vector_entry_point",
+                           controller=controller)  # fmt: skip
+        out[f"HeaveComp-v0 vector, N = 64, {controller}"] = (vec, 64, vec.unwrapped.dt, cores)
     try:
         reacher = gym.make("Reacher-v5")
         out["Reacher-v5 (MuJoCo)"] = (reacher, 1, reacher.unwrapped.dt, cores)
@@ -149,13 +159,14 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=1000, help="env-steps per timing (about)")
     parser.add_argument("--repeats", type=int, default=15, help="interleaved repeats")
     parser.add_argument("--against", type=Path, help="another checkout of heave-gym to compare")
+    parser.add_argument("--controller", help="also time the env with this controller")
     args = parser.parse_args()
     print(f"{os.cpu_count()} CPUs, numba {numba.__version__} with {numba.get_num_threads()} "
           f"threads, load {os.getloadavg()[0]:.2f}")  # fmt: skip
     if args.against is not None:
         compare(args.against, args.steps, args.repeats)
         return
-    envs = candidates()
+    envs = candidates(args.controller)
     runs = {name: stepper(env, threads) for name, (env, _, _, threads) in envs.items()}
     steps = {name: max(20, round(args.steps / n)) for name, (_, n, *_) in envs.items()}
     for run in runs.values():
@@ -167,11 +178,12 @@ def main() -> None:
             run(steps[name])
             times[name].append((time.perf_counter() - start) / steps[name])
     rtf: dict[str, float] = {}
-    print(f"\n{'env':40s} {'us/step':>9s} {'env-steps/s':>12s} {'RTF':>9s}")
+    width = max(40, *map(len, envs))
+    print(f"\n{'env':{width}s} {'us/step':>9s} {'env-steps/s':>12s} {'RTF':>9s}")
     for name, (_, n, dt, _) in envs.items():
         per_step = float(np.median(times[name]))
         rtf[name] = n * dt / per_step
-        print(f"{name:40s} {1e6 * per_step:9.1f} {n / per_step:12.0f} {rtf[name]:9.1f}")
+        print(f"{name:{width}s} {1e6 * per_step:9.1f} {n / per_step:12.0f} {rtf[name]:9.1f}")
     print("\nratios of real-time factors (goals: single >= 0.5 x Reacher-v5; vector N = 64 >= "
           "1.7 x single):\nof the medians, and the median of each repeat's ratio (paired: both "
           "timed within about 0.1 s)")  # fmt: skip
@@ -180,11 +192,16 @@ def main() -> None:
         pairs.append((f"HeaveComp-v0 vector, N = {n}", SINGLE, f"vector N = {n:2d} / single"))
     control = "HeaveComp-v0 vector, N = 64"
     pairs.append((control, f"{control}, 1 thread", "N = 64: 2 / 1 threads"))
+    if args.controller:  # the step cost with the controller over the paper's: RTF classical / it
+        pairs.append((SINGLE, f"{SINGLE}, {args.controller}", "step cost, single"))
+        pairs.append((control, f"{control}, {args.controller}", "step cost, N = 64"))
     for a, b, label in pairs:
         if a in rtf and b in rtf:
             paired = [(envs[a][1] * envs[a][2] / ta) / (envs[b][1] * envs[b][2] / tb)
                       for ta, tb in zip(times[a], times[b], strict=True)]  # fmt: skip
             print(f"  {label:24s} {rtf[a] / rtf[b]:5.2f}   paired {np.median(paired):5.2f}")
+    if args.controller:
+        print(f"(step cost: time per step with {args.controller} / with classical)")
     print("(the last: what the second core gave during the run; vector N = 64 / single is that"
           " times the batch's own gain on one thread)")  # fmt: skip
     for env, *_ in envs.values():

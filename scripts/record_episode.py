@@ -23,7 +23,6 @@ from tqdm import tqdm
 
 from heave_gym import core, load_config
 from heave_gym.config import Config
-from heave_gym.controller import CS
 from heave_gym.io import write_atomic
 from heave_gym.render import Renderer
 from heave_gym.simulation import Simulation, start_episode
@@ -46,7 +45,7 @@ def frames(
         t = float(sim.time[0])
         return renderer.frame(
             sim.plant.joint_positions()[0], sim.motions[0](t),
-            sim.cs[0, CS.TARGET : CS.TARGET + 2], np.array(errors).reshape(-1, 2), t,
+            sim.target[0], np.array(errors).reshape(-1, 2), t,
         )  # fmt: skip
 
     yield draw()

@@ -123,11 +123,8 @@ def test_weighted_pinv_minimises_the_weighted_norm() -> None:
 
 
 def joint_reference(q: np.ndarray, v: tuple[float, float], cp: np.ndarray) -> np.ndarray:
-    sc = ctl.scratch()
-    sc.q[:] = q
-    sc.winv[:] = cp[ctl.CP.WINV : ctl.CP.WINV + 3]
     cs = np.zeros(ctl.N_CS)
-    ctl._joint_reference(v[0], v[1], np.zeros(ctl.N_RES), MAN.mech, cp, cs, sc)
+    ctl._joint_reference(v[0], v[1], np.asarray(q, float), np.zeros(ctl.N_RES), cp, cs)
     return cs[ctl.CS.QDREF : ctl.CS.QDREF + 3]
 
 
@@ -246,7 +243,8 @@ def test_step_of_the_target_is_reached_and_held() -> None:
     waves, sensors, _ = episode_rngs(0)
     sim.reset(0, make_base_motion(cfg, waves), sensors)
     for axis in (0, 1):
-        sim.cs[0, ctl.CS.TARGET + axis] += 0.05
+        sim.cs[0, ctl.CS.TARGET + axis] += 0.05  # the controller's target
+        sim.target[0, axis] += 0.05  # and the one the tool error is measured from
         log = np.concatenate([sim.run() for _ in range(200)], axis=1)[0]  # 4 s
         err = np.hypot(log[:, 0], log[:, 1])
         assert err[0] > 0.045  # the step was there

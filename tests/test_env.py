@@ -18,7 +18,7 @@ import pytest
 
 import heave_gym
 from heave_gym import core, simulation
-from heave_gym.controller import ABLATIONS, CP, CS, global_tool_position, pack_controller
+from heave_gym.controller import ABLATIONS, CP, global_tool_position, pack_controller
 from heave_gym.env import HeaveCompEnv
 from heave_gym.sensors import N_NOISE, S, Y, Z
 from heave_gym.simulation import Simulation, start_episode
@@ -181,7 +181,7 @@ def test_reward_terms_add_up_and_tool_error_is_true_global_error() -> None:
         base = sim.motions[0]((k + 1) * env.dt)
         xb, yb = env.batch.sim.plant.manipulator.tool_position(q)
         g = global_tool_position(xb, yb, base[0], base[3], heave_gym.load_config().manipulator.e)
-        np.testing.assert_allclose(info["tool_error"], sim.cs[0, CS.TARGET : CS.TARGET + 2] - g,
+        np.testing.assert_allclose(info["tool_error"], sim.target[0] - g,
                                    atol=1e-12)  # fmt: skip
     assert info["reward_action"] < 0.0
 
@@ -310,7 +310,9 @@ def test_randomisation_is_off_by_default_and_within_ranges() -> None:
     assert again == draws[3]
     mech = env.batch.sim.plant.mech[0]
     assert mech[heave_gym.kinematics.MECH.M_PAYLOAD] == again["payload"]
-    assert np.all(env.batch.sim.mech_c[0] == HeaveCompEnv().batch.sim.mech_c[0])  # nominal model
+    nominal = slice(CP.MECH, CP.MECH + heave_gym.kinematics.MECH_SIZE)  # the controller's model
+    assert np.all(env.batch.sim.cp[0, nominal] == HeaveCompEnv().batch.sim.cp[0, nominal])
+    assert np.all(env.batch.sim.cp[0, nominal] == pack_controller(cfg)[nominal])
 
 
 # --- 7. checkers and subprocess vector envs ----------------------------------------------------

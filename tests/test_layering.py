@@ -13,7 +13,7 @@ import heave_gym
 PACKAGE = Path(heave_gym.__file__).resolve().parent
 #: compiled code and what it may lean on: itself, the parameter file and the base-motion tables
 COMPILED_MAY_IMPORT = {"_jit", "layout", "kinematics", "dynamics", "hydraulics", "sensors",
-                       "controller", "core", "task", "config", "waves"}  # fmt: skip
+                       "controllers", "controller", "core", "task", "config", "waves"}  # fmt: skip
 TOOLS = {"metrics", "evaluation", "results", "benchmark", "rl", "plots", "io", "cli"}
 ROOT = PACKAGE.parent
 BELOW_TOOLS = {"env", "vector", "sb3", "render", "plant", "simulation", "batch", "randomize"}
@@ -51,7 +51,7 @@ def _imports_of(path: Path) -> set[str]:
 
 
 def _compiled() -> set[str]:
-    marker = re.compile(r"^@(kernel|tick|entry|entry_parallel|njit)\b", re.M)
+    marker = re.compile(r"^@(kernel|tick|entry|entry_parallel|njit|intrinsic|compiled)\b", re.M)
     return {p.relative_to(PACKAGE).parts[0].removesuffix(".py") for p in PACKAGE.rglob("*.py")
             if marker.search(p.read_text(encoding="utf-8"))}  # fmt: skip
 

@@ -111,10 +111,10 @@ def test_each_field_changes_exactly_when_a_leaf_it_names_changes(name: str) -> N
             base = layout.pack(config)
             for value in _perturbed(config[key]):
                 try:
-                    other = CONFIG.replace({**start, key: value})
-                except ConfigError:  # out of its bounds, or the rates no longer divide
-                    continue
-                changed = _changed(layout, base, layout.pack(other))
+                    packed = layout.pack(CONFIG.replace({**start, key: value}))
+                except ConfigError:  # out of its bounds, the rates no longer divide, a rod
+                    continue  # thicker than its bore: refused
+                changed = _changed(layout, base, packed)
                 assert changed <= naming, f"{name}: {key} changed {sorted(changed - naming)}"
                 seen |= changed
         assert seen == naming, f"{name}: {key} never changed {sorted(naming - seen)}"

@@ -29,6 +29,7 @@ BIN = Path(sys.executable).parent
 #: options appended to a command (matched by its longest prefix) to make it small
 SMALL = {
     "heave-gym benchmark": "--seeds 1 --duration 6 --controllers classical",
+    "heave-gym benchmark --controllers": "--seeds 1 --duration 6",
     "python baselines/benchmark.py": "--seeds 1 --duration 6 --controllers classical",
     "heave-gym operability": "--hs 2 --t1 8 --seeds 1 --duration 6",
     "python baselines/benchmark.py operability": "--hs 2 --t1 8 --seeds 1 --duration 6",

@@ -10,6 +10,7 @@ from pathlib import Path
 from heave_gym._jit import compile_notice
 from heave_gym.cli.options import (
     checked_overrides,
+    controller_list,
     name_list,
     progress_bar,
     recorded_command,
@@ -37,10 +38,11 @@ def add(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--controllers",
-        type=name_list(list(ABLATIONS), "controllers"),
+        type=controller_list,
         default=list(ABLATIONS),
-        help=f"comma-separated (default all): {', '.join(ABLATIONS)}; the passive "
-        "case always runs (the ratio needs it)",
+        help=f"comma-separated names (default all of {', '.join(ABLATIONS)}) or import "
+        "paths module:Controller of your own; the passive case always runs (the ratio "
+        "needs it)",
     )
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")  # fmt: skip
     sweep_options(p, seeds=20, out="results/benchmark")

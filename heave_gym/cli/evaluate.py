@@ -9,6 +9,7 @@ from pathlib import Path
 
 from heave_gym.cli.options import (
     checked_steps,
+    controller_list,
     name_list,
     plural,
     require,
@@ -44,6 +45,13 @@ def add(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--randomize", choices=["on", "off"], default=None,
                    help="domain randomisation (default: as trained)")  # fmt: skip
+    p.add_argument(
+        "--controllers",
+        type=controller_list,
+        default=[],
+        help="more controllers to run alone beside the agent: comma-separated names or "
+        "import paths module:Controller (the one it was trained on always runs)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -63,7 +71,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         summary = evaluate(args.model, out, presets=args.sea_states, n_seeds=args.seeds,
                            duration=args.duration, pure_path=args.pure_model,
-                           env_overrides=overrides, progress=not args.no_progress)  # fmt: skip
+                           env_overrides=overrides, controllers=args.controllers,
+                           progress=not args.no_progress)  # fmt: skip
     except ModelError as exc:
         print(f"heave-gym evaluate: error: {exc}", file=sys.stderr)
         return 2

@@ -6,7 +6,13 @@ from __future__ import annotations
 import argparse
 
 from heave_gym._jit import compile_notice
-from heave_gym.cli.options import checked_overrides, floats, progress_bar, sweep_options
+from heave_gym.cli.options import (
+    checked_overrides,
+    controller_name,
+    floats,
+    progress_bar,
+    sweep_options,
+)
 from heave_gym.config import load_config
 from heave_gym.evaluation import split_seeds
 
@@ -38,6 +44,13 @@ def add(sub: argparse._SubParsersAction) -> None:
         help="free (default): the scaled sea as it is; platform: down-scaled to the "
         "lab platform's envelope like the presets",
     )
+    p.add_argument(
+        "--controller",
+        type=controller_name,
+        default="classical",
+        help="the controller mapped: a name (default classical) or an import path "
+        "module:Controller",
+    )
     sweep_options(p, seeds=3, out="results/operability")  # fmt: skip
     p.set_defaults(func=run)
 
@@ -62,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
     for cell in cells.values():
         load_config(args.config, overrides=cell)  # fail early, naming the key
     runs = [
-        Run(c, "moderate", k, s) for c in cells for k in ("classical", "passive") for s in seeds
+        Run(c, "moderate", k, s) for c in cells for k in (args.controller, "passive") for s in seeds
     ]
     update, close = progress_bar(args, "operability")
     try:
@@ -70,7 +83,8 @@ def run(args: argparse.Namespace) -> int:
                             args.out, workers=args.workers, progress=update)  # fmt: skip
     finally:
         close()
-    grid = operability_grid(records, args.hs, args.t1, seeds, duration, args.envelope)
+    grid = operability_grid(records, args.hs, args.t1, seeds, duration, args.envelope,
+                            args.controller)  # fmt: skip
     write_summary(args.out, grid, operability_markdown(grid))
     plots.plot_operability(grid, args.out / "operability.png")
     print(operability_markdown(grid))

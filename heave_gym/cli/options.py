@@ -240,6 +240,13 @@ def env_options(p: argparse.ArgumentParser) -> None:
         default=None,
         help="domain randomisation (train default on; evaluate default as trained)",
     )
+    p.add_argument(
+        "--controller",
+        type=controller_name,
+        default=None,
+        help="the controller under the residual: a name (default classical) or an import "
+        "path module:Controller (evaluate: default as trained)",
+    )
 
 
 def env_kwargs_of(args: argparse.Namespace, train: bool) -> dict[str, object]:
@@ -250,4 +257,26 @@ def env_kwargs_of(args: argparse.Namespace, train: bool) -> dict[str, object]:
         kw["classical"] = False
     if args.randomize is not None or train:
         kw["randomize"] = args.randomize != "off"
+    if getattr(args, "controller", None):
+        kw["controller"] = args.controller
     return kw
+
+
+def controller_name(text: str) -> str:
+    """A controller name or import path that resolves (argparse's error names it)."""
+    from heave_gym.config import ConfigError
+    from heave_gym.controllers import resolve
+
+    try:
+        resolve(text.strip())
+    except ConfigError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text.strip()
+
+
+def controller_list(text: str) -> list[str]:
+    """Comma-separated controller names or import paths, each resolving."""
+    names = [controller_name(n) for n in text.split(",") if n.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError("no controller named")
+    return list(dict.fromkeys(names))

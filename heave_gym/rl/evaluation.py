@@ -4,7 +4,7 @@ case, on held-out seeds, through :func:`heave_gym.evaluation.evaluate`."""
 from __future__ import annotations
 
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +16,6 @@ from heave_gym.evaluation import Episode, episode_steps, split_seeds
 from heave_gym.results import Run, aggregate, summary_markdown, write_summary
 from heave_gym.rl.models import check_fit, load_model, plain, trained_env_kwargs
 from heave_gym.rl.training import policy_fn
-from heave_gym.task import N_OBS
 
 
 def evaluate(
@@ -28,12 +27,14 @@ def evaluate(
     duration: float | None = None,
     pure_path: Path | None = None,
     env_overrides: dict[str, Any] | None = None,
+    controllers: Sequence[str] = (),
     progress: bool = False,
 ) -> dict[str, Any]:
-    """Classical, residual agent, pure-RL agent (``pure_path``) and passive side by side on
-    the held-out seeds of each sea state, with the benchmark's metrics (mean and 95 % CI);
-    writes summary.json, summary.md and plots into ``out``. ``progress``: a bar of
-    environment steps on stderr."""
+    """The controller the agent was trained on (row ``classical`` for the paper's, else the
+    controller's name), the residual agent, a pure-RL agent (``pure_path``), any other
+    ``controllers`` alone and the passive case side by side on the held-out seeds of each sea
+    state, with the benchmark's metrics (mean and 95 % CI); writes summary.json, summary.md
+    and plots into ``out``. ``progress``: a bar of environment steps on stderr."""
     from heave_gym import plots
     from heave_gym.env import make_config
 
@@ -44,11 +45,14 @@ def evaluate(
     kwargs = trained_env_kwargs(model_path, env_overrides)
     check_fit(model_path, model, config, kwargs)
     plant = {k: kwargs[k] for k in ("randomize",) if k in kwargs}  # the same plants for all
+    base = kwargs.get("controller", "classical")
     agents: dict[str, tuple[Callable[[np.ndarray], np.ndarray] | None, dict[str, Any]]] = {
-        "classical": (None, {**plant, "residual_mode": kwargs.get("residual_mode")}),
+        _row(base): (None, {**plant, "controller": base}),
         "residual": (policy_fn(model), kwargs),
-        "passive": (_zeros, {**plant, "residual_mode": "valve", "classical": False}),
     }
+    for name in controllers:
+        agents.setdefault(_row(name), (None, {**plant, "controller": name}))
+    agents["passive"] = (None, {**plant, "controller": "passive"})
     if pure_path is not None:
         pure = load_model(pure_path)
         pure_kwargs = trained_env_kwargs(pure_path, env_overrides)
@@ -78,7 +82,7 @@ def evaluate(
     markdown = summary_markdown(table, len(seeds), duration)
     write_summary(out, summary, markdown)
     for preset in presets:
-        pick = {k: traces[preset][k] for k in ("classical", "residual")}
+        pick = {k: traces[preset][k] for k in (_row(base), "residual")}
         plots.plot_errors(pick, out / f"errors_{preset}.png")
         plots.plot_controllers(summary, out / f"controllers_{preset}.png", preset)
     curve = model_path.parent / "curve.csv"
@@ -87,6 +91,7 @@ def evaluate(
     return summary
 
 
-def _zeros(obs: np.ndarray) -> np.ndarray:
-    """Zero actions for a batch of observations (N_OBS entries + the previous action)."""
-    return np.zeros((obs.shape[0], obs.shape[1] - N_OBS))
+def _row(controller: str) -> str:
+    """A controller's row name: ``classical`` for the paper's, else its name (an import
+    path's attribute)."""
+    return controller.rpartition(":")[2] if ":" in controller else controller

@@ -14,7 +14,7 @@ from heave_gym.config import Config
 from heave_gym.io import write_atomic
 from heave_gym.rl.hyperparameters import ALGOS, algorithm
 
-ENV_ARGS = ("residual_mode", "residual_scale", "classical", "sea_state", "randomize")
+ENV_ARGS = ("residual_mode", "residual_scale", "classical", "sea_state", "randomize", "controller")
 
 
 class ModelError(ValueError):
