@@ -77,11 +77,15 @@ __all__ = [
     "N_RES",
     "RES",
     "RESIDUAL",
+    "actuator",
     "classical_step",
     "global_reference",
     "global_tool_position",
+    "joint_reference",
     "pack_controller",
     "pinv_terms",
+    "start_state",
+    "task_command",
     "weighted_pinv",
 ]
 
@@ -195,7 +199,7 @@ def pack_controller(config: Config) -> np.ndarray:
     return CONTROLLER.pack(config)
 
 
-def _start_state(controller: Controller, cp: np.ndarray, start: Start) -> np.ndarray:
+def start_state(controller: Controller, cp: np.ndarray, start: Start) -> np.ndarray:
     """Controller state (N_CS,): zero integrators, the global target X_T, and the
     feed-forward's pressure filter at the piston-side pressures."""
     cs = np.zeros(N_CS)
@@ -285,12 +289,21 @@ def weighted_pinv(jac: np.ndarray, winv: np.ndarray, out: np.ndarray) -> None:
 
 
 @kernel
-def _task_command(
-    q: np.ndarray, qd: np.ndarray, y: np.ndarray, res: np.ndarray, cp: np.ndarray, cs: np.ndarray
+def task_command(
+    q: np.ndarray,
+    qd: np.ndarray,
+    h: float,
+    hd: float,
+    phi: float,
+    phid: float,
+    res: np.ndarray,
+    cp: np.ndarray,
+    cs: np.ndarray,
 ) -> tuple[float, float]:
-    """ẋ_cmd in {b} (task level), writing x_ref, x_ref − x̂ and ẋ_ref into ``cs``."""
+    """ẋ_cmd in {b} (task level) for the base motion h, ḣ, φ, φ̇, writing x_ref, x_ref − x̂
+    and ẋ_ref into ``cs``."""
     x_ref, y_ref, xd_ref, yd_ref = global_reference(
-        cs[CS.TARGET], cs[CS.TARGET + 1], y[Y.H], y[Y.HD], y[Y.PHI], y[Y.PHID], cp[CP.E]
+        cs[CS.TARGET], cs[CS.TARGET + 1], h, hd, phi, phid, cp[CP.E]
     )
     x_hat, y_hat = tool_position_kernel(q, cp)  # cp starts with the mechanics row
     xd_hat, yd_hat = tool_velocity_kernel(q, qd, cp)
@@ -305,7 +318,7 @@ def _task_command(
 
 
 @kernel
-def _joint_reference(
+def joint_reference(
     vx: float, vy: float, q: np.ndarray, res: np.ndarray, cp: np.ndarray, cs: np.ndarray
 ) -> None:
     """q̇_ref of (13) into cs[CS.QDREF:]: weighted pseudo-inverse plus null-space motion."""
@@ -327,10 +340,11 @@ def _joint_reference(
 
 
 @kernel
-def _actuator(
-    i: int, c_i: float, y: np.ndarray, res: np.ndarray, cp: np.ndarray, cs: np.ndarray
+def actuator(
+    i: int, c_i: float, y: np.ndarray, res: np.ndarray, cp: np.ndarray, cs: np.ndarray, extra: float
 ) -> float:
-    """Valve command of joint i (Fig. 5): feed-forward (22) + PI with anti-windup, clipped."""
+    """Valve command of joint i (Fig. 5): feed-forward (22) + PI with anti-windup, clipped;
+    ``extra`` is added to them (0 here; another controller's correction)."""
     v_ref = c_i * cs[CS.QDREF + i]
     v_hat = c_i * y[Y.QD + i]
     a = cp[CP.PALPHA]
@@ -339,7 +353,8 @@ def _actuator(
     u_ff = cp[CP.FF] * opening / cp[CP.FFSCALE + i]
     err = v_ref - v_hat
     fb = cp[CP.FB]
-    u = cp[CP.VALVE_ON] * (u_ff + fb * (cp[CP.KPV + i] * err + cs[CS.INT + i])) + res[RES.VALVE + i]
+    classical = u_ff + fb * (cp[CP.KPV + i] * err + cs[CS.INT + i]) + extra
+    u = cp[CP.VALVE_ON] * classical + res[RES.VALVE + i]
     # conditional integration: hold the integrator while saturated and pushing further out
     if not (abs(u) >= 1.0 and u * err > 0.0):
         cs[CS.INT + i] = min(max(cs[CS.INT + i] + fb * cp[CP.KIV + i] * err * cp[CP.DT], -1.0), 1.0)
@@ -359,13 +374,13 @@ def classical_step(
     [−1, 1]; updates ``cs`` (the interface of :mod:`heave_gym.controllers`)."""
     q = y[Y.Q : Y.Q + 3]
     qd = y[Y.QD : Y.QD + 3]
-    vx, vy = _task_command(q, qd, y, res, cp, cs)
-    _joint_reference(vx, vy, q, res, cp, cs)
+    vx, vy = task_command(q, qd, y[Y.H], y[Y.HD], y[Y.PHI], y[Y.PHID], res, cp, cs)
+    joint_reference(vx, vy, q, res, cp, cs)
     c1, s1, c2, s2 = math.cos(q[0]), math.sin(q[0]), math.cos(q[1]), math.sin(q[1])
     _, _, _, k1, k2, k3 = cylinder_geometry(c1, s1, c2, s2, q[2], cp)  # lengths, C_ii (17)
-    u[0] = _actuator(0, k1, y, res, cp, cs)
-    u[1] = _actuator(1, k2, y, res, cp, cs)
-    u[2] = _actuator(2, k3, y, res, cp, cs)
+    u[0] = actuator(0, k1, y, res, cp, cs, 0.0)
+    u[1] = actuator(1, k2, y, res, cp, cs, 0.0)
+    u[2] = actuator(2, k3, y, res, cp, cs, 0.0)
 
 
 #: the paper's controller on the interface of :mod:`heave_gym.controllers`
@@ -374,7 +389,7 @@ CLASSICAL = Controller(
     classical_step,
     CONTROLLER,
     CONTROLLER_STATE,
-    init_state=_start_state,
+    init_state=start_state,
     residual_modes=("valve", "joint_velocity", "task_velocity"),
     pure=_pure,
     description="the paper's controller (section 2.3): weighted pseudo-inverse, null-space "

@@ -225,7 +225,8 @@ def register(controller: Controller, name: str | None = None,
 
 
 def _builtin() -> None:
-    import heave_gym.controller  # noqa: F401  (registers the paper's controller and ablations)
+    import heave_gym.controller
+    import heave_gym.enhanced  # noqa: F401  (and the stronger baseline)
 
 
 def names() -> list[str]:

@@ -177,6 +177,7 @@ def layouts() -> dict[str, Layout]:
     """Every declared layout, by name (importing the modules that declare them)."""
     import heave_gym.controller
     import heave_gym.core
+    import heave_gym.enhanced
     import heave_gym.task  # noqa: F401
 
     return dict(_REGISTRY)

@@ -157,6 +157,16 @@ controller:
   feedback: {value: true, unit: "1", source: "paper Fig. 5: PI feedback; false = feed-forward-only ablation"}
   passive: {value: false, unit: "1", source: "assumed: true holds the valves closed (the passive reference case)"}
 
+# --- the stronger classical baseline (heave_gym/enhanced.py): the paper's controller above with
+#     the base motion predicted over the MRU latency, dynamic pressure feedback and its own gains ---
+enhanced:
+  kp: {value: 45.0, unit: 1/s, source: "tuned (scripts/tune_controller.py --controller enhanced): task-space position gain K_p", min: 0.0}
+  kd: {value: 0.0, unit: "1", source: "tuned: task-space velocity gain K_d", min: 0.0}
+  lead: {value: 0.0005, unit: s, source: "tuned: the actuator chain's lag, added to the MRU latency (sensors.mru_latency) in the prediction horizon", min: -0.05, max: 0.1}
+  accel_cutoff: {value: 5.0, unit: Hz, source: "assumed: low-pass of the differentiated MRU rates (the base accelerations of the prediction): above the 0.3-1 Hz waves, below the MRU noise", gt: 0.0}
+  pressure_feedback: {value: 1.0e-8, unit: m/(s Pa), source: "tuned: dynamic pressure feedback, the piston speed commanded per Pa of high-passed load pressure (an equivalent leak across the piston that damps the 8-12 Hz modes)", min: 0.0}
+  pressure_highpass: {value: 1.0, unit: Hz, source: "assumed: high-pass of the load pressure fed back: the static load and the waves' slow load swing are not, the 8-12 Hz modes are", gt: 0.0}
+
 # --- the Gymnasium environment: action, observation, reward, randomisation (issue 5) ---
 env:
   residual_mode: {value: valve, unit: "-", source: "assumed: where the agent's action enters (docs/design.md): valve commands, joint-velocity reference or task-space velocity command", choices: [valve, joint_velocity, task_velocity]}

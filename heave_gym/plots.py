@@ -61,6 +61,7 @@ _COL = {name: i for i, name in enumerate(TRACE_NAMES)}
 _BAR = 1e-5  # bar per Pa
 _COLOURS = {
     "classical": "tab:blue",
+    "enhanced": "tab:cyan",
     "no_nullspace": "tab:orange",
     "unweighted": "tab:green",
     "pi_only": "tab:purple",
@@ -68,7 +69,7 @@ _COLOURS = {
     "nominal_ff": "tab:red",
     "passive": "0.45",
 }
-_SPARE = ("tab:pink", "tab:olive", "tab:cyan")
+_SPARE = ("tab:pink", "tab:olive", "tab:gray")
 _NAN_GREY = "0.85"
 
 _NO_RATIO = {"passive": "reference\n(0 by definition)"}  # a controller's missing-ratio label
@@ -485,7 +486,9 @@ def plot_learning_curve(curve: Path, path: Path) -> Path:
     return _save(fig, path)
 
 
-def plot_error_budget(budget: Mapping[str, Mapping[str, Any]], path: Path, preset: str) -> Path:
+def plot_error_budget(
+    budget: Mapping[str, Mapping[str, Any]], path: Path, preset: str, controller: str = "classical"
+) -> Path:
     """The classical controller's RMS‖e‖ with one effect switched off per bar (the rows of
     ``scripts/error_budget.py``), 95 % CI whiskers, the default as a dashed line."""
     if "default" not in budget:
@@ -506,7 +509,8 @@ def plot_error_budget(budget: Mapping[str, Mapping[str, Any]], path: Path, prese
     ax.set_xlim(0.0, 1.15 * float(np.max(mean + ci)))
     ax.grid(axis="x", alpha=0.3)
     seeds = len(next(iter(budget.values()))["values"])
-    ax.set_title(f"Error budget of the classical controller, '{preset}' sea, {seeds} seeds\n"
+    who = "the classical controller" if controller == "classical" else controller
+    ax.set_title(f"Error budget of {who}, '{preset}' sea, {seeds} seeds\n"
                  "one effect off per bar (green: it costs the gap; red: removing it hurts)",
                  fontsize=10)  # fmt: skip
     return _save(fig, path)

@@ -1,4 +1,4 @@
-"""Error budget of the classical controller: what each imperfection of the loop costs.
+"""Error budget of a classical controller: what each imperfection of the loop costs.
 
 The benchmark's held-out seeds, re-run with one effect switched off at a time (the rest as in
 the parameter file), so the drop of RMS‖e‖ from the default row is what that effect adds:
@@ -13,12 +13,15 @@ the parameter file), so the drop of RMS‖e‖ from the default row is what that
 - valve saturation is not switched off (the valves' stroke is what it is): its share is the
   fraction of ticks with a saturated valve, printed beside.
 
-Runs go through :func:`heave_gym.benchmark.run_sweep` (resumable, worker processes, a
+``--controller`` picks the controller (default ``classical``, the paper's; ``enhanced``, the
+stronger baseline, or any name or import path of :mod:`heave_gym.controllers`). Runs go through
+:func:`heave_gym.benchmark.run_sweep` (resumable, worker processes, a
 progress bar); the script writes ``summary.json``, ``summary.md`` and ``error_budget.png``
 into ``--out`` (default ``results/error_budget``). The README's table was made with
 ``--out baselines/results/error_budget``.
 
-    python scripts/error_budget.py [--seeds N] [--sea-state moderate] [--workers W] [--out DIR]
+    python scripts/error_budget.py [--controller NAME] [--seeds N] [--sea-state moderate]
+                                   [--workers W] [--out DIR]
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ from typing import Any
 
 import heave_gym
 from heave_gym.benchmark import run_sweep
-from heave_gym.cli.options import progress_bar
+from heave_gym.cli.options import controller_name, progress_bar
 from heave_gym.evaluation import split_seeds
 from heave_gym.metrics import mean_ci
 from heave_gym.plots import plot_error_budget
@@ -60,8 +63,11 @@ def cells(config: heave_gym.Config) -> dict[str, dict[str, Any]]:
     }  # fmt: skip
 
 
-def markdown(budget: dict[str, dict[str, Any]], preset: str, n_seeds: int, duration: float) -> str:
-    lines = [f"Classical controller, {preset} sea, {n_seeds} held-out seeds, {duration:g} s "
+def markdown(
+    budget: dict[str, dict[str, Any]], preset: str, n_seeds: int, duration: float, who: str
+) -> str:
+    title = "Classical controller" if who == "classical" else f"Controller {who}"
+    lines = [f"{title}, {preset} sea, {n_seeds} held-out seeds, {duration:g} s "
              "episodes: RMS‖e‖ with one effect switched off (mean ± 95 % CI), its drop from "
              "the default (mean of the per-seed differences), compensation ratio, valve "
              "saturation.", "",
@@ -82,14 +88,17 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--out", type=Path, default=OUT, help=f"folder (default {OUT})")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--controller", type=controller_name, default="classical",
+                        help="a name or import path (default classical)")  # fmt: skip
     args = parser.parse_args()
+    who = args.controller
     config = heave_gym.load_config()
     if args.sea_state not in config.waves.presets:
         parser.error(f"--sea-state: {args.sea_state!r} is not one of {list(config.waves.presets)}")
     seeds = split_seeds("test", args.seeds)
     duration = args.duration or config.sim.episode_duration
     grid = cells(config)
-    runs = [Run(c, args.sea_state, k, s) for c in grid for k in ("classical", "passive")
+    runs = [Run(c, args.sea_state, k, s) for c in grid for k in (who, "passive")
             for s in seeds]  # fmt: skip
     update, close = progress_bar(args, "error budget")
     try:
@@ -97,8 +106,8 @@ def main() -> None:
                             progress=update)  # fmt: skip
     finally:
         close()
-    stats = {c: aggregate(records, c, [args.sea_state], ["classical"], seeds)[args.sea_state][
-        "classical"] for c in grid}  # fmt: skip
+    stats = {c: aggregate(records, c, [args.sea_state], [who], seeds)[args.sea_state][who]
+             for c in grid}  # fmt: skip
     base = stats["default"]["rms_e"]["values"]
     budget: dict[str, dict[str, Any]] = {}
     for name, st in stats.items():
@@ -107,11 +116,13 @@ def main() -> None:
                         "rms_e_ci": st["rms_e"]["ci"], "drop": drop, "drop_ci": drop_ci,
                         "ratio": st["ratio"]["mean"], "saturation": st["saturation"]["mean"],
                         "values": st["rms_e"]["values"]}  # fmt: skip
-    table = markdown(budget, args.sea_state, len(seeds), duration)
+    table = markdown(budget, args.sea_state, len(seeds), duration, who)
     summary = {"sea_state": args.sea_state, "seeds": seeds, "duration": duration,
                "budget": budget}  # fmt: skip
+    if who != "classical":
+        summary = {"controller": who, **summary}
     write_summary(args.out, summary, table)
-    plot_error_budget(budget, args.out / "error_budget.png", args.sea_state)
+    plot_error_budget(budget, args.out / "error_budget.png", args.sea_state, who)
     print(table)
     print(f"wrote {args.out}/ (summary.json, summary.md, error_budget.png, runs/)")
 

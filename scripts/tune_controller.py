@@ -1,4 +1,4 @@
-"""Repeatable gain search of the classical controller, on training wave seeds only.
+"""Repeatable gain search of the classical controllers, on training wave seeds only.
 
 Coordinate search over a fixed grid, in three stages. A candidate's score is its mean RMS‖e‖
 (mm) over the training seeds of the moderate and rough sea states (30 s episodes), taken on
@@ -22,6 +22,13 @@ Then the stages, with that calibration:
    A_A/(K_v √(p_S/2)) of (22) at half supply) and k_i,i = k_p,i / T_i;
 3. K_p and k_0 again around the stage-2 optimum.
 
+``--controller enhanced`` searches the stronger baseline (:mod:`heave_gym.enhanced`) the same
+way, keeping the paper's controller's valve PI, null-space gain and flow calibration from the
+parameter file: stage 1 its task-space gain K_p × the dynamic pressure feedback g × the lead τ
+of its prediction horizon, stage 2 K_p and g again at 0.7, 1 and 1.4 times the stage-1 winner,
+stage 3 τ again, 0.5 ms either side (default output ``results/tuning_enhanced``; the committed
+table was made with ``--controller enhanced --out baselines/results/tuning_enhanced``).
+
 Candidates whose smallest joint margin falls below ``--margin`` (fraction of the joint range)
 are infeasible. The script writes ``tuning.json`` and ``tuning.md`` (every candidate's score)
 into ``--out`` (default ``results/tuning``) and prints the winner as parameter-file lines; the
@@ -29,6 +36,7 @@ default ``params.yaml`` carries them, and ``tests/test_controller.py`` checks th
 committed table was made with ``--calibrate-ff --out baselines/results/tuning``.
 
     python scripts/tune_controller.py --calibrate-ff     # ~2-3 min on 2 cores
+    python scripts/tune_controller.py --controller enhanced
 """
 
 from __future__ import annotations
@@ -47,7 +55,8 @@ from tqdm import tqdm
 
 import heave_gym
 from heave_gym import core
-from heave_gym.controller import CS, pack_controller
+from heave_gym.controller import CS
+from heave_gym.controllers import resolve
 from heave_gym.evaluation import Episode, evaluate, split_seeds
 from heave_gym.hydraulics import HYD
 from heave_gym.io import write_json, write_text
@@ -58,6 +67,9 @@ OUT = Path("results/tuning")
 PRESETS = ("moderate", "rough")
 STAGE1 = {"kp": [2.0, 3.0, 5.0, 8.0], "kd": [0.0, 0.3], "k0": [0.25, 0.5, 1.0]}
 STAGE2 = {"g": [0.0, 0.03, 0.1, 0.2, 0.4], "T": [0.05, 0.2, 1.0]}
+#: the stronger baseline's stage 1: K_p (1/s), pressure feedback g (m/(s Pa)), lead τ (s)
+ENHANCED_STAGE1 = {"kp": [10.0, 20.0, 30.0, 45.0], "g": [3.0e-9, 1.0e-8, 2.0e-8],
+                   "lead": [-0.002, 0.0, 0.002]}  # fmt: skip
 
 
 def corner(
@@ -133,7 +145,11 @@ def ff_slopes(config: heave_gym.Config) -> np.ndarray:
 
 
 def overrides(c: dict[str, float], slopes: np.ndarray) -> dict[str, object]:
-    """Parameter-file overrides of a candidate (kp, kd, k0, g, T)."""
+    """Parameter-file overrides of a candidate: the paper's controller's (kp, kd, k0, g, T),
+    or the stronger baseline's (kp, g, lead)."""
+    if "lead" in c:
+        return {"enhanced.kp": c["kp"], "enhanced.pressure_feedback": c["g"],
+                "enhanced.lead": c["lead"]}  # fmt: skip
     kpv = c["g"] * slopes
     return {
         "controller.kp": c["kp"],
@@ -150,13 +166,14 @@ def score(
     seeds: list[int],
     duration: float,
     margin: float,
+    controller: str = "classical",
 ) -> list[dict[str, float]]:
     """Every candidate's mean RMS‖e‖, worst margin and saturation over presets × seeds."""
     slopes = ff_slopes(config)  # config carries the feed-forward flow scale, if calibrated
-    cps = [pack_controller(config.replace(overrides(c, slopes))) for c in cands]
-    episodes = [
-        Episode(p, s, cps[i], str(i)) for i, c in enumerate(cands) for p in PRESETS for s in seeds
-    ]
+    pack = resolve(controller).controller.pack
+    cps = [pack(config.replace(overrides(c, slopes))) for c in cands]
+    episodes = [Episode(p, s, cps[i], str(i), controller)
+                for i, c in enumerate(cands) for p in PRESETS for s in seeds]  # fmt: skip
     plants = [
         None,
         *(heave_gym.load_config(overrides=o) for o in perturbed_plants(config).values()),
@@ -192,9 +209,11 @@ def best(rows: list[dict[str, float]]) -> dict[str, float]:
     return min(feasible, key=lambda r: r["rms_e"])
 
 
-def refine(c: dict[str, float]) -> dict[str, list[float]]:
-    """Stage 3: K_p and k_0 at 0.7, 1 and 1.4 times their current values."""
-    return {name: [round(c[name] * f, 4) for f in (0.7, 1.0, 1.4)] for name in ("kp", "k0")}
+def refine(c: dict[str, float], names: tuple[str, ...] = ("kp", "k0")) -> dict[str, list[float]]:
+    """The last stage: ``names`` (K_p and k_0) at 0.7, 1 and 1.4 times their current values
+    (to 4 decimals, or 4 significant digits below 0.001)."""
+    near = lambda v: round(v, 4) if abs(v) >= 1e-3 else float(f"{v:.4g}")  # noqa: E731
+    return {name: [near(c[name] * f) for f in (0.7, 1.0, 1.4)] for name in names}
 
 
 def grid(base: dict[str, float], axes: dict[str, list[float]]) -> list[dict[str, float]]:
@@ -202,10 +221,17 @@ def grid(base: dict[str, float], axes: dict[str, list[float]]) -> list[dict[str,
     return [base | dict(zip(keys, vals, strict=True)) for vals in itertools.product(*axes.values())]
 
 
-def markdown(stages: list[list[dict[str, float]]], calibration: dict[str, object]) -> str:
-    cols = ["kp", "kd", "k0", "g", "T", "rms_e", "min_margin", "saturation", "feasible"]
+def markdown(
+    stages: list[list[dict[str, float]]], calibration: dict[str, object], controller: str
+) -> str:
+    cols = [*stages[0][0], "rms_e", "min_margin", "saturation", "feasible"]
+    cols = list(dict.fromkeys(c for c in cols if c not in ("rms_e", "min_margin", "saturation",
+                                                            "feasible"))) + cols[-4:]  # fmt: skip
     command = "python scripts/tune_controller.py" + (" --calibrate-ff" if calibration else "")
-    lines = ["# Gain search of the classical controller", ""]
+    if controller != "classical":
+        command += f" --controller {controller}"
+    who = "classical controller" if controller == "classical" else f"{controller} controller"
+    lines = [f"# Gain search of the {who}", ""]
     lines += [
         f"Score: mean RMS‖e‖ (mm) over {', '.join(PRESETS)} × the training seeds, the worse "
         "of the nominal plant and two corners of the randomisation box (env.randomize: heavy, "
@@ -237,13 +263,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, default=4, help="training seeds per sea state")
     parser.add_argument("--duration", type=float, default=30.0, help="episode length, s")
     parser.add_argument("--margin", type=float, default=0.05, help="smallest joint margin")
-    parser.add_argument("--out", type=Path, default=OUT, help=f"output folder (default {OUT})")
+    parser.add_argument("--out", type=Path, default=None,
+                        help=f"output folder (default {OUT}, {OUT}_enhanced)")  # fmt: skip
     parser.add_argument(
         "--calibrate-ff", action="store_true", help="calibrate controller.ff_flow_scale first"
     )
+    parser.add_argument("--controller", choices=["classical", "enhanced"], default="classical",
+                        help="whose gains (default classical, the paper's)")  # fmt: skip
     args = parser.parse_args(argv)
+    if args.controller == "enhanced" and args.calibrate_ff:
+        parser.error("--calibrate-ff: the enhanced controller keeps the paper's calibration")
+    out = args.out or (OUT if args.controller == "classical" else Path(f"{OUT}_enhanced"))
     config = heave_gym.load_config()
     seeds = split_seeds("train", args.seeds)
+    if args.controller == "enhanced":
+        return search_enhanced(config, seeds, args, out)
     start = {"kp": 5.0, "kd": 0.0, "k0": 0.5, "g": 0.1, "T": 0.2}
     t0 = time.perf_counter()
     calibration: dict[str, Any] = {}
@@ -266,14 +300,55 @@ def main(argv: list[str] | None = None) -> int:
         chosen = {"controller.ff_flow_scale": calibration["ff_flow_scale"], **chosen}
         at_winner = piston_gain(config.replace(chosen), seeds, args.duration, win["k0"])
         calibration["piston_gain_at_winner"] = [float(v) for v in at_winner]
-    write_json(args.out / "tuning.json", {"score": "mean rms_e, mm", "presets": list(PRESETS),
-               "seeds": seeds, "duration": args.duration, "margin": args.margin, **calibration,
-               "best": win, "overrides": chosen, "stages": stages})  # fmt: skip
-    write_text(args.out / "tuning.md", markdown(stages, calibration))
+    finish(out, seeds, args, calibration, win, chosen, stages, "classical", t0)
+    return 0
+
+
+def search_enhanced(
+    config: heave_gym.Config, seeds: list[int], args: argparse.Namespace, out: Path
+) -> int:
+    """The stronger baseline's three stages (module docstring)."""
+    t0 = time.perf_counter()
+    stages: list[list[dict[str, float]]] = []
+    start = {"kp": 30.0, "g": 1.0e-8, "lead": 0.0}
+    for k in (1, 2, 3):
+        axes = (
+            ENHANCED_STAGE1
+            if k == 1
+            else refine(start, ("kp", "g"))
+            if k == 2
+            else {"lead": [round(start["lead"] + d, 4) for d in (-5e-4, 0.0, 5e-4)]}
+        )
+        print(f"stage {k}: {math.prod(map(len, axes.values()))} candidates", file=sys.stderr)
+        rows = score(config, grid(start, axes), seeds, args.duration, args.margin, "enhanced")
+        stages.append(rows)
+        start = {key: best(rows)[key] for key in start}
+    win = best(stages[-1])
+    finish(out, seeds, args, {}, win, overrides(win, ff_slopes(config)), stages, "enhanced", t0)
+    return 0
+
+
+def finish(
+    out: Path,
+    seeds: list[int],
+    args: argparse.Namespace,
+    calibration: dict[str, Any],
+    win: dict[str, float],
+    chosen: dict[str, object],
+    stages: list[list[dict[str, float]]],
+    controller: str,
+    t0: float,
+) -> None:
+    """Write tuning.json and tuning.md, print the winner as parameter-file lines."""
+    extra = {} if controller == "classical" else {"controller": controller}
+    write_json(out / "tuning.json", {**extra, "score": "mean rms_e, mm",
+               "presets": list(PRESETS), "seeds": seeds, "duration": args.duration,
+               "margin": args.margin, **calibration, "best": win, "overrides": chosen,
+               "stages": stages})  # fmt: skip
+    write_text(out / "tuning.md", markdown(stages, calibration, controller))
     print(f"best: RMS {win['rms_e']:.3f} mm after {time.perf_counter() - t0:.0f} s; params.yaml:")
     for key, value in chosen.items():
         print(f"  {key}: {value}")
-    return 0
 
 
 if __name__ == "__main__":

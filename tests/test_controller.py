@@ -124,7 +124,7 @@ def test_weighted_pinv_minimises_the_weighted_norm() -> None:
 
 def joint_reference(q: np.ndarray, v: tuple[float, float], cp: np.ndarray) -> np.ndarray:
     cs = np.zeros(ctl.N_CS)
-    ctl._joint_reference(v[0], v[1], np.asarray(q, float), np.zeros(ctl.N_RES), cp, cs)
+    ctl.joint_reference(v[0], v[1], np.asarray(q, float), np.zeros(ctl.N_RES), cp, cs)
     return cs[ctl.CS.QDREF : ctl.CS.QDREF + 3]
 
 

@@ -55,15 +55,23 @@ REGENERATE = {
     "python scripts/record_episode.py --out docs",  # a 20 s episode, about 10 s
     "python scripts/tune_controller.py --calibrate-ff --out baselines/results/tuning",  # ~2 min
     "heave-gym evaluate --model agents/models/sac_residual/best_model.zip --pure-model "
-    "agents/models/sac_pure/best_model.zip --out agents/models/sac_residual/evaluation",
+    "agents/models/sac_pure/best_model.zip --controllers enhanced --out "
+    "agents/models/sac_residual/evaluation",
     "heave-gym evaluate --model agents/models/sac_residual/best_model.zip --randomize off "
-    "--out agents/models/sac_residual/evaluation_nominal",
+    "--controllers enhanced --out agents/models/sac_residual/evaluation_nominal",
+    "python scripts/tune_controller.py --controller enhanced --out "
+    "baselines/results/tuning_enhanced",  # ~2 min
+    "python scripts/error_budget.py --controller enhanced --out "
+    "baselines/results/error_budget_enhanced",  # ~1.5 min
+    "heave-gym operability --controller enhanced --out baselines/results/operability_enhanced",
 }
 
 #: commands the README shows that this test does not run, and why
 NOT_RUN = {
     "heave-gym train --warmup 5000 --out agents/models/sac_residual": "25 min of training",
     "heave-gym train --pure --out agents/models/sac_pure": "25 min of training",
+    "heave-gym train --controller enhanced --warmup 5000 --out "
+    "agents/models/sac_residual_enhanced": "30 min of training",
 }
 
 #: the quick start installs: CI's own install runs the second, the wheel test the first

@@ -20,15 +20,18 @@ from heave_gym.config import Config, load_config
 from heave_gym.controller import ABLATIONS
 from heave_gym.evaluation import split_seeds
 
+#: the paper's controller, the stronger baseline, then the paper's ablations
+DEFAULT = ["classical", "enhanced", *(name for name in ABLATIONS if name != "classical")]
+
 
 def add(sub: argparse._SubParsersAction) -> None:
     presets = list(load_config().waves.presets)
     p = sub.add_parser(
-        "benchmark", help="benchmark the classical controller and its ablations (main job)",
-        description="Run the classical controller, each ablation and the passive case (valves "
-        "closed) on held-out wave seeds; print a table (mean and 95 % CI over seeds) and write "
-        "summary.json, summary.md, per-run JSON (runs/), the traces the plots use (traces/) "
-        "and the plots into the output folder.",
+        "benchmark", help="benchmark the classical controllers and the ablations (main job)",
+        description="Run the paper's classical controller, the stronger baseline (enhanced), "
+        "each ablation and the passive case (valves closed) on held-out wave seeds; print a "
+        "table (mean and 95 % CI over seeds) and write summary.json, summary.md, per-run JSON "
+        "(runs/), the traces the plots use (traces/) and the plots into the output folder.",
     )  # fmt: skip
     p.add_argument(
         "--sea-states",
@@ -39,10 +42,9 @@ def add(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--controllers",
         type=controller_list,
-        default=list(ABLATIONS),
-        help=f"comma-separated names (default all of {', '.join(ABLATIONS)}) or import "
-        "paths module:Controller of your own; the passive case always runs (the ratio "
-        "needs it)",
+        default=DEFAULT,
+        help=f"comma-separated names (default all of {', '.join(DEFAULT)}) or import paths "
+        "module:Controller of your own; the passive case always runs (the ratio needs it)",
     )
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")  # fmt: skip
     sweep_options(p, seeds=20, out="results/benchmark")
