@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from heave_gym import core
+from heave_gym import core, faults
 from heave_gym.config import Config
 from heave_gym.controllers import Controller, Selection, resolve
 from heave_gym.plant import Plant
@@ -28,7 +28,7 @@ __all__ = ["DRAWN_SEEDS", "EnvBatch"]
 #: wave seeds an environment draws by itself: the training split of
 #: :data:`heave_gym.evaluation.SPLITS` and above (held-out seeds lie below)
 DRAWN_SEEDS = (100_000, 2**31 - 1)
-OPTIONS = ("sea_state", "wave_seed")
+OPTIONS = ("sea_state", "wave_seed", "faults")
 FAILURE = "the integrator diverged (a non-finite plant state or a reward beyond ±1e30)"
 
 
@@ -100,7 +100,8 @@ class EnvBatch:
         if seed is None:
             seed = int(rng.integers(*DRAWN_SEEDS))
         preset = options.get("sea_state") or self._pick_sea_state(rng)
-        draw = start_episode(self.sim, i, int(seed), preset, self.randomize)
+        draw = start_episode(self.sim, i, int(seed), preset, self.randomize,
+                             options.get("faults"))  # fmt: skip
         self.episode_seed[i] = int(seed)
         out = self.out
         out.prev[i], out.steps[i], out.time[i], out.tool_error[i] = 0.0, 0, 0.0, 0.0
@@ -114,7 +115,16 @@ class EnvBatch:
         }
         if draw is not None:
             info["randomization"] = draw._asdict()
+        if self.sim.faults[i]:
+            info["faults"] = [f.as_dict() for f in self.sim.faults[i]]
         return self.obs[i].copy(), info
+
+    def active_faults(self, i: int) -> list[dict[str, Any]] | None:
+        """The faults active in environment ``i`` on the last step's last tick (their
+        specifications), or None when its episode has none."""
+        if not self.sim.faults[i]:
+            return None
+        return [f.as_dict() for f in self.sim.active_faults(i)]
 
     def check_options(self, options: dict[str, Any] | None) -> dict[str, Any]:
         """``reset``'s options, checked before anything changes: a ValueError names the key."""
@@ -132,6 +142,12 @@ class EnvBatch:
         if preset is not None and preset not in self.config.waves.presets:
             known = ", ".join(self.config.waves.presets)
             raise ValueError(f"options['sea_state']: {preset!r} is not one of {known}")
+        if options.get("faults") is not None:
+            where = "options['faults']"
+            given = faults.episode_faults(self.config, None, options["faults"], where)
+            sim = self.sim  # the nominal plant here; start_episode checks the drawn one too
+            faults.check_plant(given, sim.base_mech[0], sim.base_hyd[0], self.config, where)
+            options["faults"] = given
         return options
 
     def _pick_sea_state(self, rng: np.random.Generator) -> str | None:
@@ -186,5 +202,9 @@ class EnvBatch:
                 "tool_error": out.tool_error.copy()}  # fmt: skip
         if not ok:
             info["failure"] = np.where(out.terminated, FAILURE, "")
+        if any(self.sim.faults):
+            info["faults"] = np.empty(self.n, object)
+            for i in range(self.n):
+                info["faults"][i] = self.active_faults(i) or []
         return (out.obs.copy(), out.reward.copy(), out.terminated.copy(), out.truncated.copy(),
                 info)  # fmt: skip

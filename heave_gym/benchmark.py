@@ -35,7 +35,7 @@ from heave_gym.config import Config, load_config
 from heave_gym.controllers import resolve, source_digest
 from heave_gym.evaluation import Episode, evaluate
 from heave_gym.io import write_atomic, write_json
-from heave_gym.metrics import METRICS
+from heave_gym.metrics import FAULT_METRICS, METRICS
 from heave_gym.results import Run, aggregate
 
 __all__ = ["Job", "load_trace", "operability_cell", "operability_grid", "operability_key",
@@ -55,8 +55,12 @@ class Job:
 def digest(config: Config, duration: float) -> str:
     """A hash of everything that determines a run's numbers besides its own fields: the
     parameters, the duration, the package version and, for a recorded sea
-    (``waves.csv_path``), the recording's bytes."""
-    inputs = {"config": config.flat(), "duration": duration, "version": __version__}
+    (``waves.csv_path``), the recording's bytes. The ``faults`` section counts only when it
+    gives faults (a schedule or random draws): without, its settings change no number."""
+    flat = config.flat()
+    if not config.faults.schedule and config.faults.random.count == 0:
+        flat = {k: v for k, v in flat.items() if not k.startswith("faults.")}
+    inputs = {"config": flat, "duration": duration, "version": __version__}
     if config.waves.csv_path:
         inputs["csv_sha256"] = _file_sha256(Path(config.waves.csv_path))
     blob = json.dumps(inputs, sort_keys=True, default=str)
@@ -82,22 +86,50 @@ def _episode(config: Config, run: Run) -> Episode:
 
 
 def _work(
-    config_path: str | None, job: Job, duration: float, traces: frozenset[str], threads: int
+    config_path: str | None,
+    job: Job,
+    duration: float,
+    traces: frozenset[str],
+    threads: int,
+    policies: dict[str, dict[str, Any]],
 ) -> list[tuple[Run, dict[str, float], np.ndarray | None]]:
-    """Worker: run one job's episodes in one batch; traces for the runs named in ``traces``."""
+    """Worker: run one job's episodes, the controllers' in one batch, each policy's in one;
+    traces for the runs named in ``traces``."""
     if threads:  # a worker process: its parent has said that the kernels compile
         import numba
 
         numba.set_num_threads(threads)
         quiet_compile_notice()
     config = load_config(config_path, overrides=job.overrides or None)
-    episodes = [_episode(config, run) for run in job.runs]
-    keep = any(run.key in traces for run in job.runs)
-    results = evaluate(config, episodes, duration=duration, keep_trace=keep)
-    return [
-        (run, res.metrics, res.trace if run.key in traces else None)
-        for run, res in zip(job.runs, results, strict=True)
-    ]
+    groups: dict[str, list[Run]] = {}
+    for run in job.runs:
+        groups.setdefault(run.controller if run.controller in policies else "", []).append(run)
+    out: dict[str, tuple[dict[str, float], np.ndarray]] = {}
+    for name, runs in groups.items():
+        keep = any(run.key in traces for run in runs)
+        if name:
+            policy, kwargs = _policy(policies[name])
+            episodes = [Episode(r.preset, r.seed, label=r.key) for r in runs]
+            results = evaluate(config, episodes, policy, duration=duration, keep_trace=keep,
+                               **kwargs)  # fmt: skip
+        else:
+            episodes = [_episode(config, run) for run in runs]
+            results = evaluate(config, episodes, duration=duration, keep_trace=keep)
+        out |= {r.key: (res.metrics, res.trace) for r, res in zip(runs, results, strict=True)}
+    return [(run, out[run.key][0], out[run.key][1] if run.key in traces else None)
+            for run in job.runs]  # fmt: skip
+
+
+def _policy(spec: dict[str, Any]) -> tuple[Callable[[np.ndarray], np.ndarray], dict[str, Any]]:
+    """A trained agent's policy and its environment's arguments, from ``{"model": path,
+    "env": overrides of them}`` (the rl extra)."""
+    from heave_gym.rl.models import load_model, trained_env_kwargs
+    from heave_gym.rl.training import policy_fn
+
+    path = Path(spec["model"])
+    kwargs = trained_env_kwargs(path, spec.get("env"))
+    kwargs.pop("sea_state", None)  # the episode's
+    return policy_fn(load_model(path)), kwargs
 
 
 def _chunks(runs: Sequence[Run], size: int) -> Iterable[tuple[Run, ...]]:
@@ -115,18 +147,27 @@ def run_sweep(
     workers: int = 1,
     traces: Iterable[str] = (),
     progress: Callable[[int, int], None] | None = None,
+    policies: dict[str, dict[str, Any]] | None = None,
 ) -> dict[str, dict[str, Any]]:
     """Run (or resume) ``runs``; returns run key → {"run", "metrics", "digest"} for all of
     them. ``cells`` maps each run's cell to its overrides. ``progress(done, total)`` is called
-    as runs finish (those found on disk count as done at once)."""
-    cell_digests = {name: digest(load_config(config_path, overrides=o or None), duration)
-                    for name, o in cells.items()}  # fmt: skip
-    digests = {run.key: cell_digests[run.cell] + source_digest(run.controller) for run in runs}
+    as runs finish (those found on disk count as done at once). ``policies`` names trained
+    agents a run's controller may be: name → {"model": zip path, "env": overrides of its
+    environment's arguments} (keyed on the model file's bytes). A cell whose overrides give
+    faults adds :data:`heave_gym.metrics.FAULT_METRICS` to its runs' metrics."""
+    policies = policies or {}
+    configs = {name: load_config(config_path, overrides=o or None) for name, o in cells.items()}
+    cell_digests = {name: digest(c, duration) for name, c in configs.items()}
+    expected = {name: _metrics_of(c) for name, c in configs.items()}
+    digests = {run.key: cell_digests[run.cell] + (_policy_digest(policies[run.controller])
+                                                  if run.controller in policies
+                                                  else source_digest(run.controller))
+               for run in runs}  # fmt: skip
     want_traces = frozenset(traces)
     done: dict[str, dict[str, Any]] = {}
     pending: list[Run] = []
     for run in runs:
-        record = _load(out, run, digests[run.key])
+        record = _load(out, run, digests[run.key], expected[run.cell])
         trace_ok = run.key not in want_traces or (
             record is not None and _trace_ok(out, run, record)
         )
@@ -154,14 +195,14 @@ def run_sweep(
 
     if workers <= 1 or len(jobs) <= 1:
         for job in jobs:
-            finish(_work(config_path, job, duration, want_traces, 0))
+            finish(_work(config_path, job, duration, want_traces, 0, policies))
     else:
         threads = max(1, (os.cpu_count() or 1) // workers)
         ctx = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_orphan_watch,
                                  initargs=(os.getpid(),)) as pool:  # fmt: skip
-            futures = [pool.submit(_work, config_path, job, duration, want_traces, threads)
-                       for job in jobs]  # fmt: skip
+            futures = [pool.submit(_work, config_path, job, duration, want_traces, threads,
+                                   policies) for job in jobs]  # fmt: skip
             for future in futures:
                 finish(future.result())
     return done
@@ -187,7 +228,22 @@ def _trace_path(out: Path, run: Run) -> Path:
     return out / "traces" / f"{run.key}.npy"
 
 
-def _load(out: Path, run: Run, want: str) -> dict[str, Any] | None:
+def _metrics_of(config: Config) -> frozenset[str]:
+    """The metrics a run of ``config`` records: the benchmark's, and a fault's with faults."""
+    names = set(METRICS) - {"ratio"}
+    if config.faults.schedule or config.faults.random.count:
+        names |= set(FAULT_METRICS)
+    return frozenset(names)
+
+
+def _policy_digest(spec: dict[str, Any]) -> str:
+    """A trained agent's part of a run's digest: its model file's bytes and env overrides."""
+    blob = json.dumps(spec.get("env") or {}, sort_keys=True, default=str).encode()
+    model = _file_sha256(Path(spec["model"])) or "missing"
+    return hashlib.sha256(model.encode() + blob).hexdigest()[:16]
+
+
+def _load(out: Path, run: Run, want: str, metrics: frozenset[str]) -> dict[str, Any] | None:
     """A finished run's record if it exists, is whole and has the wanted digest; a damaged
     file is reported (a warning) and the run redone."""
     path = _run_path(out, run)
@@ -203,8 +259,8 @@ def _load(out: Path, run: Run, want: str) -> dict[str, Any] | None:
         return _damaged(path, f"not JSON: {exc}")
     if not isinstance(record, dict) or not isinstance(record.get("metrics"), dict):
         return _damaged(path, "not a run record (no metrics)")
-    if set(record["metrics"]) != set(METRICS) - {"ratio"}:
-        return _damaged(path, "its metrics are not the benchmark's")
+    if set(record["metrics"]) != metrics:
+        return _damaged(path, "its metrics are not the sweep's")
     return record if record.get("digest") == want else None
 
 

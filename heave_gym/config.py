@@ -5,7 +5,9 @@ The default file is ``heave_gym/params.yaml``. Each leaf is a mapping::
     L1: {value: 0.93, unit: m, source: "paper, Table (link length)", gt: 0.0}
 
 with ``value``, ``unit`` and ``source`` required, and optional bounds ``min``/``max``
-(inclusive), ``gt``/``lt`` (exclusive) and ``choices`` (for strings). The default file is
+(inclusive), ``gt``/``lt`` (exclusive) and ``choices`` (for strings). A leaf with
+``entries: <what>`` holds a list of any length of mappings (``faults.schedule``), each checked
+by the module that reads it. The default file is
 also the schema: a user file or an override may only name keys it has, and each value must
 have the default's type (a float field takes ints; a list keeps its length) and respect its
 bounds. Anything else raises :class:`ConfigError` naming the key path.
@@ -30,7 +32,7 @@ __all__ = [
     "steps_per",
 ]
 
-_LEAF_KEYS = {"value", "unit", "source", "min", "max", "gt", "lt", "choices"}
+_LEAF_KEYS = {"value", "unit", "source", "min", "max", "gt", "lt", "choices", "entries"}
 _BOUND_KEYS = ("min", "max", "gt", "lt")
 
 
@@ -95,6 +97,16 @@ def _coerce_number(path: str, value: Any, want_int: bool) -> float | int:
     return number
 
 
+def _coerce_entries(path: str, value: Any) -> tuple[dict, ...]:
+    """A list of any length of mappings (copied), or ConfigError."""
+    if not isinstance(value, list | tuple):
+        raise ConfigError(f"{path}: expected a list of mappings, got {_type_name(value)}")
+    for i, entry in enumerate(value):
+        if not isinstance(entry, Mapping):
+            raise ConfigError(f"{path}[{i}]: expected a mapping, got {_type_name(entry)}")
+    return tuple(dict(entry) for entry in value)
+
+
 def _check_bounds(path: str, value: Any, spec: Mapping[str, Any]) -> None:
     if isinstance(value, tuple):
         for i, v in enumerate(value):
@@ -131,6 +143,10 @@ def _parse_schema(node: Any, path: str, meta: dict[str, dict], values: dict) -> 
                     f"{sub}: leaf keys {sorted(extra)} unknown, {sorted(missing)} missing"
                 )
             value = child["value"]
+            if "entries" in child:
+                meta[sub] = dict(child, value=_coerce_entries(sub, value))
+                values[key] = meta[sub]["value"]
+                continue
             if isinstance(value, list):
                 value = tuple(value)
             meta[sub] = dict(child, value=value)
@@ -159,6 +175,9 @@ def _apply(node: Any, path: str, meta: dict[str, dict], values: dict) -> None:
             given = child["value"] if _is_leaf(child) else child
             if _is_leaf(child) and set(child) - _LEAF_KEYS:
                 raise ConfigError(f"{sub}: unknown leaf keys {sorted(set(child) - _LEAF_KEYS)}")
+            if "entries" in meta[sub]:
+                values[raw_key] = _coerce_entries(sub, given)
+                continue
             value = _coerce(sub, given, meta[sub]["value"])
             _check_bounds(sub, value, meta[sub])
             values[raw_key] = value

@@ -25,6 +25,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import prange
 
+from heave_gym import faults
 from heave_gym._jit import entry, entry_parallel, kernel, tick
 from heave_gym.controller import global_tool_position
 from heave_gym.controllers import RP, as_controller
@@ -378,6 +379,8 @@ class LoopState(NamedTuple):
     y: np.ndarray  # (N, N_Y) out: the last sensor vector
     rngs: np.ndarray  # (N, 4) uint64 sensor-noise generators (heave_gym.sensors.rng_pointers)
     target: np.ndarray  # (N, 2) the global target X_T the tool error is measured from, m
+    clock: np.ndarray  # (N,) controller ticks since the episode's start (whole numbers)
+    fs: np.ndarray  # (N, K, ·) fault states (heave_gym.faults.FAULT_STATE and its rings)
 
 
 class LoopParams(NamedTuple):
@@ -388,6 +391,7 @@ class LoopParams(NamedTuple):
     sp: np.ndarray  # (N, N_SP) sensors
     ctl: np.ndarray  # (N, 2) uint64 the controller step's addresses (controllers.handles)
     cp: np.ndarray  # (N, ·) controller parameters (its layout)
+    fp: np.ndarray  # (N, K, N_FP) faults (heave_gym.faults.FAULT; kind 0: an empty slot)
     dt_ctrl: float  # s
     n_sub: int  # RK4 steps per controller tick
 
@@ -410,14 +414,21 @@ def _closed_loop_one(
     s = LoopState(*state)
     x, ss, cs, y, table = s.x[e], s.ss[e], s.cs[e], s.y[e], drive.tables[e]
     bits, res, target = bit_generator(s.rngs, e), drive.res[e], s.target[e]
-    mech, hyd, sp, cp = p.mech[e], p.hyd[e], p.sp[e], p.cp[e]
+    sp, cp, fp, fs = p.sp[e], p.cp[e], p.fp[e], s.fs[e]
     step = as_controller(p.ctl, e)
     dt_ctrl, n_sub = p.dt_ctrl, p.n_sub
     ws = workspace()
     lp = Loop(np.empty(N_Y), np.empty(3), np.empty(3), np.empty(N_NOISE), np.zeros(3))
+    # the plant's working rows: the episode's, with the active plant faults applied
+    mech, hyd = p.mech[e].copy(), p.hyd[e].copy()
+    faults.apply_rows(fp, fs, p.mech[e], p.hyd[e], mech, hyd)
     rows = (hyd[0], hyd[1], hyd[2])
     q, qd, pa, pb, base, zk, yk, u = ws.q, ws.qd, lp.pa, lp.pb, ws.base, lp.z, lp.y, lp.u
+    u_valve = np.empty(3)
     for k in range(log.shape[0]):  # copies, not views: no reference count in the tick loop
+        t = s.clock[e] * dt_ctrl
+        if faults.update(fp, fs, t, 0.5 * dt_ctrl, x, X.SD):
+            faults.apply_rows(fp, fs, p.mech[e], p.hyd[e], mech, hyd)
         for i in range(3):
             q[i] = x[X.Q + i]
             qd[i] = x[X.QD + i]
@@ -426,9 +437,13 @@ def _closed_loop_one(
         for j in range(6):
             base[j] = table[k, j]
         draw_noise(bits, zk)
+        faults.before_measure(fp, fs, q, zk, sp)
         measure(q, qd, pa, pb, base, zk, sp, ss, yk)
+        faults.after_measure(fp, fs, t, yk, zk, sp)
         step(yk, res, cp, cs, u)
-        rk4_tick(x, table, k, u, mech, rows, dt_ctrl, n_sub, ws)
+        faults.command(fp, fs, u, u_valve)
+        rk4_tick(x, table, k, u_valve, mech, rows, dt_ctrl, n_sub, ws)
+        s.clock[e] += 1.0
         _log_tick(x, table, k, cs, target, mech, q, log)
         if not finite(x):
             log[k + 1 :] = np.nan
@@ -442,18 +457,19 @@ def advance_closed_loop(
 ) -> None:
     """Advance a batch in place over ``n = log.shape[1]`` controller ticks, closed loop.
 
-    Each tick: the sensors sample the true state and the base at the tick's start
+    Each tick: the faults active at the tick's start take effect (:mod:`heave_gym.faults`:
+    the plant's working rows, what the sensors see and report, what the valves receive), the
+    sensors sample the true state and the base at the tick's start
     (:func:`heave_gym.sensors.measure`), the controller computes the valve commands (the
     environment's controller step, :mod:`heave_gym.controllers`, the residual held over the
-    call), and
-    the plant advances ``n_sub`` RK4 steps. A non-finite state stops that environment (the
-    rest of its log is NaN). ``state``, ``params``, ``drive``: a :class:`LoopState`,
-    :class:`LoopParams` and :class:`LoopInput` (shapes there; each environment's noise
-    generator must be a different one, kept alive by the caller: N_NOISE standard normals are
-    drawn per tick and the generators advance). ``waves``: the batch's wave stream
-    (:attr:`heave_gym.waves.BaseMotionStream.arrays`), advanced n ticks into ``drive.tables``,
-    or None when the tables are given (a separate argument: numba's parallel loops take no
-    nested tuples). ``log`` (N, n, N_LOG), out (:data:`LOG_ROW`).
+    call), and the plant advances ``n_sub`` RK4 steps. A non-finite state stops that
+    environment (the rest of its log is NaN). ``state``, ``params``, ``drive``: a
+    :class:`LoopState`, :class:`LoopParams` and :class:`LoopInput` (shapes there; each
+    environment's noise generator must be a different one, kept alive by the caller: N_NOISE
+    standard normals are drawn per tick and the generators advance). ``waves``: the batch's
+    wave stream (:attr:`heave_gym.waves.BaseMotionStream.arrays`), advanced n ticks into
+    ``drive.tables``, or None when the tables are given (a separate argument: numba's
+    parallel loops take no nested tuples). ``log`` (N, n, N_LOG), out (:data:`LOG_ROW`).
     """
     for e in range(log.shape[0]):
         _closed_loop_one(e, state, params, drive, waves, log)

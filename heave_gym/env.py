@@ -133,8 +133,20 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ``reset(seed=s)`` seeds ``self.np_random``, from which each episode draws its wave seed
     (from 100000 up: held-out evaluation seeds lie below). ``options``: ``{"wave_seed": k}``
-    fixes the episode seed (waves, sensor noise and randomisation), ``{"sea_state": name}``
-    the sea state of that episode. ``env.unwrapped.dt`` is the agent period in seconds.
+    fixes the episode seed (waves, sensor noise, randomisation and random faults),
+    ``{"sea_state": name}`` the sea state of that episode, ``{"faults": [...]}`` its faults.
+    ``env.unwrapped.dt`` is the agent period in seconds.
+
+    ## Faults
+
+    Sensors, valves, hydraulics and the load can go wrong during an episode
+    (:mod:`heave_gym.faults`: 21 kinds, each with a target, an onset, a duration or none, and
+    a magnitude): the parameter file's ``faults.schedule`` and ``faults.random`` (faults
+    drawn per episode from its seed), or for one episode ``reset(options={"faults": [{"kind":
+    "spool_stuck", "target": "2", "onset": 10.0, "duration": 5.0}]})``, which replaces both.
+    When the episode has faults, ``reset``'s info lists them (``info["faults"]``) and each
+    step's ``info["faults"]`` lists those active on its last tick. A bad specification
+    raises ConfigError naming the field, before anything changes.
 
     ## Rendering
 
@@ -144,7 +156,7 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ## Version History
 
-    - v0: initial release.
+    - v0: initial release; faults added without changing any episode that has none.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
@@ -209,6 +221,9 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
         }
         if not ok:
             info["failure"] = FAILURE
+        active = self.batch.active_faults(0)
+        if active is not None:
+            info["faults"] = active
         self._trace.append(info["tool_error"])
         if self.render_mode == "human":
             self.render()

@@ -12,6 +12,7 @@ process.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -22,7 +23,14 @@ from heave_gym import core
 from heave_gym.batch import EnvBatch
 from heave_gym.config import Config
 from heave_gym.controllers import Controller, Selection, resolve
-from heave_gym.metrics import HeaveResponse, error_metrics, heave_response, joint_margin
+from heave_gym.faults import Fault
+from heave_gym.metrics import (
+    HeaveResponse,
+    error_metrics,
+    fault_metrics,
+    heave_response,
+    joint_margin,
+)
 from heave_gym.simulation import Simulation, start_episode
 
 __all__ = [
@@ -32,6 +40,7 @@ __all__ = [
     "Recorder",
     "episode_steps",
     "evaluate",
+    "fault_window",
     "sinusoid_response",
     "split_seeds",
 ]
@@ -76,14 +85,16 @@ def episode_steps(config: Config, duration: float | None) -> int:
 @dataclass(frozen=True)
 class Episode:
     """One run: sea-state ``preset``, wave ``seed``, the ``controller`` (a name or import
-    path, :func:`heave_gym.controllers.resolve`) and its packed parameters ``cp`` (None: from
-    the configuration, with the selection's overrides)."""
+    path, :func:`heave_gym.controllers.resolve`), its packed parameters ``cp`` (None: from
+    the configuration, with the selection's overrides) and its ``faults`` (fault mappings,
+    :mod:`heave_gym.faults`; None: the configuration's)."""
 
     preset: str
     seed: int
     cp: np.ndarray | None = None
     label: str = ""
     controller: str | Controller | Selection = "classical"
+    faults: tuple[dict, ...] | None = None  # the episode's faults (None: the configuration's)
 
 
 @dataclass
@@ -97,17 +108,28 @@ class EpisodeResult:
 
 class Recorder:
     """Metrics of N episodes accumulated agent step by agent step from the tick log, exact at
-    the controller rate (1 kHz) after the ramp-in, plus optional agent-rate traces."""
+    the controller rate (1 kHz) after the ramp-in, plus optional agent-rate traces. With
+    fault ``windows`` (per episode (onset, end) s, or None) the metrics of those episodes
+    add :func:`heave_gym.metrics.fault_metrics` (joint limits per tick, pressure limits
+    sampled at the agent rate)."""
 
-    def __init__(self, config: Config, n: int, n_steps: int, ticks: int, keep_trace: bool) -> None:
+    def __init__(
+        self, config: Config, n: int, n_steps: int, ticks: int, keep_trace: bool,
+        windows: Sequence[tuple[float, float] | None] = (),
+    ) -> None:  # fmt: skip
         self.m, self.dt_ctrl = ticks, config.sim.dt_ctrl
-        t_tick = (np.arange(n_steps * ticks) + 1) * self.dt_ctrl
-        self.keep = t_tick > config.waves.ramp_time + 1e-12
+        self.t = (np.arange(n_steps * ticks) + 1) * self.dt_ctrl
+        self.keep = self.t > config.waves.ramp_time + 1e-12
         self.e = np.zeros((n, n_steps * ticks, 2), np.float32)
         self.sat = np.zeros(n, np.int64)
         self.margin = np.full(n, np.inf)
         self.q_min, self.q_max = config.manipulator.q_min, config.manipulator.q_max
         self.trace = np.zeros((n, n_steps if keep_trace else 0, len(TRACE_NAMES)))
+        self.windows, self.ramp = list(windows) or [None] * n, config.waves.ramp_time
+        faulty = any(w is not None for w in self.windows)
+        self.out = np.zeros((2, n, n_steps * ticks if faulty else 0), bool)  # joints, pressures
+        hyd = config.hydraulics.limits
+        self.p_limits = (hyd.floor_pressure, hyd.relief_pressure)
 
     def record(self, k: int, log: np.ndarray, sim: Simulation) -> None:
         """Agent step ``k``'s tick log (N, ticks, N_LOG) and the state after it."""
@@ -119,6 +141,13 @@ class Recorder:
             self.sat += np.count_nonzero(np.any(np.abs(u) >= 1.0, axis=-1), axis=1)
             q = log[:, after, core.LOG.Q : core.LOG.Q + 3]
             self.margin = np.minimum(self.margin, joint_margin(q, self.q_min, self.q_max).min(1))
+        if self.out.shape[2]:
+            span = slice(k * m, (k + 1) * m)
+            q = log[:, :, core.LOG.Q : core.LOG.Q + 3]
+            self.out[0, :, span] = joint_margin(q, self.q_min, self.q_max) < 0.0
+            p = sim.plant.state[:, core.X.PA : core.X.PB + 3]
+            low, high = self.p_limits
+            self.out[1, :, span] = np.any((p < low) | (p > high), axis=1)[:, None]
         if self.trace.shape[1]:
             row = self.trace[:, k]
             row[:, 0] = (k + 1) * m * self.dt_ctrl
@@ -132,6 +161,10 @@ class Recorder:
         out = error_metrics(self.e[i, self.keep].astype(np.float64))
         out["min_margin"] = float(self.margin[i])
         out["saturation"] = float(self.sat[i]) / max(int(self.keep.sum()), 1)
+        if self.windows[i] is not None:
+            onset, end = self.windows[i]
+            out |= fault_metrics(self.t, self.e[i], self.out[0, i], self.out[1, i], onset, end,
+                                 self.ramp)  # fmt: skip
         return out
 
 
@@ -159,8 +192,12 @@ def _batch(
     batch = EnvBatch(config, n, controller=selection, controller_rows=cp, **env_kwargs)
     unused = np.random.default_rng(0)  # the options fix every episode
     for i, ep in enumerate(episodes):
-        batch.reset_env(i, unused, {"wave_seed": int(ep.seed), "sea_state": ep.preset})
-    rec = Recorder(config, n, n_steps, batch.sim.ticks_per_agent, keep_trace)
+        options = {"wave_seed": int(ep.seed), "sea_state": ep.preset}
+        if ep.faults is not None:
+            options["faults"] = list(ep.faults)
+        batch.reset_env(i, unused, options)
+    windows = [fault_window(batch.sim.faults[i]) for i in range(n)]
+    rec = Recorder(config, n, n_steps, batch.sim.ticks_per_agent, keep_trace, windows)
     zero = np.zeros((n, batch.task.size))
     obs = batch.obs.copy()
     failed = np.zeros(n, bool)  # episodes ended by a numerical failure: NaN from there on
@@ -177,11 +214,18 @@ def _batch(
         failed |= terminated
         if tick is not None:
             tick(n)
-    return [EpisodeResult(ep if ep.cp is not None else Episode(ep.preset, ep.seed,
-                                                                batch.sim.cp[i], ep.label,
-                                                                ep.controller),
+    return [EpisodeResult(ep if ep.cp is not None else replace(ep, cp=batch.sim.cp[i]),
                           rec.metrics(i), rec.trace[i])
             for i, ep in enumerate(episodes)]  # fmt: skip
+
+
+def fault_window(episode_faults: Sequence[Fault]) -> tuple[float, float] | None:
+    """The span of an episode's faults, from the first onset to the last end (inf: one is
+    permanent), or None without faults."""
+    if not episode_faults:
+        return None
+    ends = [math.inf if f.duration is None else f.onset + f.duration for f in episode_faults]
+    return min(f.onset for f in episode_faults), max(ends)
 
 
 def evaluate(

@@ -51,6 +51,7 @@ READ_IN_PYTHON: dict[str, str] = {
     "env.randomize.enabled": "batch",
     "env.randomize": "randomize",
     "hydraulics.check": "hydraulics",  # the explicit-stability check of the parameters
+    "faults": "faults",  # an episode's fault specifications, packed per episode
 }
 
 _REGISTRY: dict[str, Layout] = {}
@@ -120,10 +121,12 @@ class Layout:
         self.fields, self.rows, self.tail = tuple(fields), rows, tail
         self.size = start
         self.index = collections.namedtuple(f"{index_name}Index", names)(*offsets)
-        if sys._getframe(1).f_globals.get("__name__", "").startswith("heave_gym."):
+        module = sys._getframe(1).f_globals.get("__name__", "")
+        if module.startswith("heave_gym."):
             if name in _REGISTRY:  # the package's rows (documented); a user's are not kept
                 raise ValueError(f"layout {name}: declared twice")
             _REGISTRY[name] = self
+            self.module = module
 
     def field(self, name: str) -> Field:
         """The field called ``name``."""
@@ -173,14 +176,24 @@ class Layout:
         return f"**{self.title}**: `{self.name}`, {shape}.{tail}\n\n" + "\n".join(lines)
 
 
+#: the modules that declare the package's layouts, in the order the design doc lists them
+_MODULES = ("kinematics", "dynamics", "controllers", "hydraulics", "sensors", "controller",
+            "faults", "core", "enhanced", "task")  # fmt: skip
+
+
 def layouts() -> dict[str, Layout]:
-    """Every declared layout, by name (importing the modules that declare them)."""
+    """Every declared layout, by name (importing the modules that declare them), in the
+    order of :data:`_MODULES` and, within a module, of declaration: the same whatever was
+    imported first."""
     import heave_gym.controller
     import heave_gym.core
     import heave_gym.enhanced
     import heave_gym.task  # noqa: F401
 
-    return dict(_REGISTRY)
+    order = {f"heave_gym.{m}": i for i, m in enumerate(_MODULES)}
+    ranked = sorted(enumerate(_REGISTRY.values()),
+                    key=lambda item: (order.get(item[1].module, len(order)), item[0]))  # fmt: skip
+    return {layout.name: layout for _, layout in ranked}
 
 
 def markdown() -> str:

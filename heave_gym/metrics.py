@@ -23,10 +23,12 @@ from typing import NamedTuple
 import numpy as np
 
 __all__ = [
+    "FAULT_METRICS",
     "METRICS",
     "HeaveResponse",
     "compensation_ratio",
     "error_metrics",
+    "fault_metrics",
     "heave_response",
     "joint_margin",
     "mean_ci",
@@ -77,6 +79,80 @@ def error_metrics(e: np.ndarray) -> dict[str, float]:
         "p95_e": 1e3 * float(np.percentile(norm, 95.0)),
         "max_e": 1e3 * float(norm.max()),
     }
+
+
+#: recovery: the error's RMS over windows of this length (s) back within this factor of its
+#: largest healthy one (a window of a wave period or two: single wave peaks do not count)
+RECOVERY_WINDOW, RECOVERY_FACTOR = 2.0, 1.5
+
+#: metrics of a fault's window (:func:`fault_metrics`), beside :data:`METRICS`
+FAULT_METRICS = ("fault_rms_e", "fault_max_e", "above_10mm", "recovery", "recovered",
+                 "joint_violation", "pressure_violation")  # fmt: skip
+
+
+def fault_metrics(
+    t: np.ndarray,
+    e: np.ndarray,
+    joint_out: np.ndarray,
+    pressure_out: np.ndarray,
+    onset: float,
+    end: float,
+    healthy_from: float,
+) -> dict[str, float]:
+    """A fault's effect on one episode, from its per-tick errors ``e`` (n, 2) m at times
+    ``t`` (n,) s and flags per tick: a joint beyond its limits (``joint_out``), a chamber
+    pressure beyond the relief pressure or below the anti-cavitation floor
+    (``pressure_out``). The fault acts on [onset, end) (end = inf: permanent):
+
+    - fault_rms_e, fault_max_e: RMS and maximum of ‖e‖ over [onset, end), mm;
+    - above_10mm: time from the onset on with ‖e‖ above 10 mm, s;
+    - recovery: time after the end until the error's RMS over every later window of
+      :data:`RECOVERY_WINDOW` stays within :data:`RECOVERY_FACTOR` times the largest such RMS
+      of the healthy interval [healthy_from, onset) (the run's own healthy envelope: the
+      waves' groups vary it), s; the time left when the last window is still above (then
+      recovered = 0, else 1); NaN for a permanent fault;
+    - joint_violation, pressure_violation: time from the onset on with the flag set, s.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    norm = np.hypot(e[:, 0], e[:, 1]).astype(np.float64)
+    dt = float(t[1] - t[0]) if t.size > 1 else 0.0
+    healthy = norm[(t >= healthy_from) & (t < onset)]
+    window = (t >= onset) & (t < end)
+    after = t >= onset
+    if not healthy.size or not window.any():
+        raise ValueError(f"fault_metrics: the fault window [{onset}, {end}) s or the healthy "
+                         f"interval [{healthy_from}, {onset}) s holds no tick")  # fmt: skip
+    out = {
+        "fault_rms_e": 1e3 * float(np.sqrt(np.mean(norm[window] ** 2))),
+        "fault_max_e": 1e3 * float(norm[window].max()),
+        "above_10mm": dt * float(np.count_nonzero(norm[after] > 0.01)),
+        "joint_violation": dt * float(np.count_nonzero(joint_out[after])),
+        "pressure_violation": dt * float(np.count_nonzero(pressure_out[after])),
+    }
+    if not math.isfinite(end):
+        out["recovery"], out["recovered"] = math.nan, math.nan
+        return out
+    width = max(1, round(RECOVERY_WINDOW / dt)) if dt > 0 else 1
+    first = int(np.searchsorted(t, end))  # the first tick after the fault
+    if norm.size - first < width:
+        out["recovery"], out["recovered"] = float(t[-1] - end), 0.0
+        return out
+    rms = _window_rms(norm[first:], width)  # window j: ticks j .. j + width - 1
+    bad = np.flatnonzero(rms > RECOVERY_FACTOR * _window_rms(healthy, width).max())
+    if bad.size == 0:
+        out["recovery"], out["recovered"] = 0.0, 1.0
+    else:  # recovered at the end of the last window still above
+        last = bad[-1] == rms.size - 1
+        out["recovery"] = float(t[first + bad[-1] + width - 1] - end)  # t: the ticks' ends
+        out["recovered"] = 0.0 if last else 1.0
+    return out
+
+
+def _window_rms(norm: np.ndarray, width: int) -> np.ndarray:
+    """RMS of ``norm`` over every window of ``width`` samples (all of it when shorter)."""
+    width = min(width, norm.size)
+    sums = np.cumsum(np.concatenate([[0.0], norm**2]))
+    return np.sqrt((sums[width:] - sums[:-width]) / width)
 
 
 def compensation_ratio(rms_e: float, rms_passive: float) -> float:

@@ -195,3 +195,32 @@ env:
     bulk_modulus_scale: {value: [0.85, 1.15], unit: "1", source: "assumed: factor on the effective bulk modulus: air content and hose ageing, after calibration"}
     valve_gain_scale: {value: [0.9, 1.1], unit: "1", source: "assumed: factor on the valves' flow gains, the catalogue tolerance (+-10 %)"}
     sensor_noise_scale: {value: [0.5, 2.0], unit: "1", source: "assumed: factor on every sensor noise standard deviation (potentiometer, pressures, MRU)"}
+
+# --- faults (heave_gym/faults.py): sensors, valves, hydraulics and the load going wrong ---
+# A fault: {kind, target, onset (s), duration (s; absent: permanent), magnitude (the kind's
+# unit)}; kinds, targets and units in docs/design.md, "Faults". reset(options={"faults": [...]})
+# replaces schedule and random draws for one episode.
+faults:
+  schedule: {value: [], unit: "-", source: "assumed: no fault by default; the faults of every episode", entries: fault}
+  random:
+    count: {value: 0, unit: "1", source: "assumed: faults drawn per episode from the episode's seed (0: none)", min: 0, max: 16}
+    kinds: {value: all, unit: "-", source: "assumed: the kinds drawn from (uniformly): all, or a comma-separated list"}
+    onset: {value: [5.0, 40.0], unit: s, source: "assumed: after the waves' 5 s ramp-in, leaving time to see the recovery in a 60 s episode"}
+    duration: {value: [2.0, 15.0], unit: s, source: "assumed: transient faults of a few wave periods up to a quarter of an episode"}
+    permanent: {value: 0.0, unit: "1", source: "assumed: probability that a drawn fault never clears", min: 0.0, max: 1.0}
+    magnitude:
+      mru_bias: {value: [0.01, 0.02, 0.01, 0.02], unit: "m, m/s, rad, rad/s", source: "assumed: largest |bias| of h, hd, phi, phid (sign drawn): ten times the noise, a miscalibrated or re-levelled MRU"}
+      mru_drift: {value: [0.002, 0.004, 0.002, 0.004], unit: "m/s, m/s^2, rad/s, rad/s^2", source: "assumed: largest |drift rate| of h, hd, phi, phid (sign drawn): an integrator running away"}
+      mru_latency: {value: [5.0, 50.0], unit: ticks, source: "assumed: extra delay of a congested serial link, 5-50 ms at 1 kHz"}
+      mru_noise: {value: [2.0, 10.0], unit: "1", source: "assumed: extra noise as a multiple of the MRU's own (vibration, a loose mount)"}
+      encoder_jump: {value: [-20.0, 20.0], unit: counts, source: "assumed: lost or extra counts of a disturbed encoder line (rounded to whole counts)"}
+      potentiometer_noise: {value: [1.0e-4, 1.0e-3], unit: m, source: "assumed: a worn wiper, 5-50 times the nominal noise"}
+      pressure_offset: {value: [-1.0e+6, 1.0e+6], unit: Pa, source: "assumed: +-10 bar zero shift of a transducer"}
+      valve_gain_loss: {value: [0.2, 0.8], unit: "1", source: "assumed: fraction of the orifice gain lost (silting, a weak pilot stage)"}
+      valve_null_bias: {value: [-0.05, 0.05], unit: "1", source: "assumed: null shift of the torque motor, up to 5 % of the stroke"}
+      spool_slow: {value: [0.2, 0.6], unit: "1", source: "assumed: the spool's remaining bandwidth fraction (a sticky spool, low pilot pressure)"}
+      supply_drop: {value: [0.1, 0.4], unit: "1", source: "assumed: fraction of the supply margin over tank lost (a pump or accumulator fault)"}
+      air_in_oil: {value: [0.3, 0.8], unit: "1", source: "assumed: fraction of the bulk modulus lost to entrained air"}
+      leakage: {value: [1.0e-12, 2.0e-11], unit: m^3/(s Pa), source: "assumed: extra internal leakage of a damaged piston seal, 10-200 times the nominal; explicit-stable at sim.dt_phys"}
+      friction: {value: [1.1, 1.5], unit: "1", source: "assumed: friction factor of a dry or scored seal; on a randomised plant (friction_scale up to 1.5) it stays explicit-stable at sim.dt_phys"}
+      payload: {value: [-10.0, 10.0], unit: kg, source: "assumed: payload picked up (> 0) or released (< 0); the randomised payload (>= 10 kg) stays >= 0"}

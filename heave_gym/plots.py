@@ -43,6 +43,7 @@ __all__ = [
     "plot_controllers",
     "plot_error_budget",
     "plot_errors",
+    "plot_fault_matrix",
     "plot_joints",
     "plot_learning_curve",
     "plot_operability",
@@ -413,6 +414,44 @@ def plot_operability(grid: Mapping[str, Any], path: Path) -> Path:
         f"margin ≤ {BREAK_MARGIN:g} or saturation > {100 * BREAK_SATURATION:g} %); "
         "grey: no data"
     )
+    return _save(fig, path)
+
+
+def plot_fault_matrix(summary: Mapping[str, Any], path: Path) -> Path:
+    """The fault matrix as a heat map: a row per fault and level, a column per controller,
+    the colour the RMS‖e‖ while the fault acts (log scale), each cell annotated with it and
+    the time above 10 mm; grey cells have no data (a run that failed numerically)."""
+    preset, controllers = summary["sea_state"], list(summary["controllers"])
+    rows = list(summary["results"])
+    if not rows or not controllers:
+        raise ValueError("summary: expected results for at least one fault and controller")
+
+    def values(metric: str) -> np.ndarray:
+        return np.array([[summary["results"][r][preset][c][metric]["mean"] for c in controllers]
+                         for r in rows], dtype=np.float64)  # fmt: skip
+
+    rms, above = values("fault_rms_e"), values("above_10mm")
+    fig = _figure(2.2 + 1.6 * len(controllers), 1.5 + 0.28 * len(rows))
+    ax = fig.subplots()
+    from matplotlib.colors import LogNorm
+
+    finite = rms[np.isfinite(rms) & (rms > 0)]
+    norm = LogNorm(vmin=float(finite.min()), vmax=float(finite.max())) if finite.size else None
+    image = ax.imshow(np.ma.masked_invalid(rms), cmap="viridis_r", norm=norm, aspect="auto")
+    image.cmap.set_bad("0.8")
+    for i in range(len(rows)):
+        for j in range(len(controllers)):
+            text = "–" if not np.isfinite(rms[i, j]) else f"{rms[i, j]:.2g} mm"
+            if np.isfinite(above[i, j]) and above[i, j] > 0:
+                text += f"\n{above[i, j]:.1f} s>10"
+            dark = norm is not None and np.isfinite(rms[i, j]) and norm(rms[i, j]) > 0.6
+            ax.text(j, i, text, ha="center", va="center", fontsize=6.5,
+                    color="white" if dark else "black")  # fmt: skip
+    ax.set_xticks(range(len(controllers)), controllers)
+    ax.set_yticks(range(len(rows)), rows, fontsize=7)
+    fig.colorbar(image, ax=ax, label="RMS ‖e‖ while the fault acts (mm)")
+    ax.set_title(f"Faults, {preset} sea: RMS ‖e‖ in the fault window (cell: it, and the time "
+                 "above 10 mm)", fontsize=9)  # fmt: skip
     return _save(fig, path)
 
 

@@ -15,9 +15,9 @@ from pathlib import Path
 from typing import Any
 
 from heave_gym.io import write_json, write_text
-from heave_gym.metrics import METRICS, compensation_ratio, mean_ci
+from heave_gym.metrics import FAULT_METRICS, METRICS, compensation_ratio, mean_ci
 
-__all__ = ["Run", "aggregate", "summary_markdown", "write_summary"]
+__all__ = ["Run", "aggregate", "cell_text", "summary_markdown", "write_summary"]
 
 
 @dataclass(frozen=True)
@@ -42,15 +42,17 @@ def aggregate(
     controllers: Sequence[str],
     seeds: Sequence[int],
 ) -> dict[str, dict[str, dict[str, dict[str, Any]]]]:
-    """preset → controller → metric → {"mean", "ci", "values"} over seeds; the ratio is per
-    seed against the passive run on the same waves."""
+    """preset → controller → metric → {"mean", "ci", "values"} over seeds (the benchmark's
+    metrics, and a fault's where the runs have them); the ratio is per seed against the
+    passive run on the same waves."""
     out: dict[str, dict[str, dict[str, dict[str, Any]]]] = {}
     for preset in presets:
         passive = [records[Run(cell, preset, "passive", s).key]["metrics"]["rms_e"] for s in seeds]
         table: dict[str, dict[str, dict[str, Any]]] = {}
         for controller in controllers:
             ms = [records[Run(cell, preset, controller, s).key]["metrics"] for s in seeds]
-            values = {m: [r[m] for r in ms] for m in METRICS if m != "ratio"}
+            names = [m for m in (*METRICS, *FAULT_METRICS) if m != "ratio" and m in ms[0]]
+            values = {m: [r[m] for r in ms] for m in names}
             if controller != "passive":
                 values["ratio"] = [compensation_ratio(r["rms_e"], p)
                                    for r, p in zip(ms, passive, strict=True)]  # fmt: skip
@@ -68,7 +70,8 @@ _COLUMNS = (("RMS‖e‖ (mm)", "rms_e", 2), ("RMS e_x (mm)", "rms_ex", 2),
             ("min margin", "min_margin", 3), ("valve sat.", "saturation", 3))  # fmt: skip
 
 
-def _cell(stat: dict[str, Any] | None, digits: int) -> str:
+def cell_text(stat: dict[str, Any] | None, digits: int) -> str:
+    """A table cell: mean ± CI of ``stat`` (from :func:`aggregate`) with ``digits``."""
     if stat is None:
         return "–"
     ci = stat["ci"]
@@ -85,7 +88,7 @@ def summary_markdown(results: dict[str, Any], n_seeds: int, duration: float) -> 
         header = "| controller | " + " | ".join(c[0] for c in _COLUMNS) + " |"
         lines += [f"### {preset}", "", header, "|---|" + "---|" * len(_COLUMNS)]
         for controller, stats in table.items():
-            cells = [_cell(stats.get(key), digits) for _, key, digits in _COLUMNS]
+            cells = [cell_text(stats.get(key), digits) for _, key, digits in _COLUMNS]
             lines.append(f"| {controller} | " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)

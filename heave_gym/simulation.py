@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from heave_gym import core
+from heave_gym import core, faults
 from heave_gym._jit import compile_notice
 from heave_gym.config import Config, steps_per
 from heave_gym.controller import N_RES, global_tool_position
@@ -24,7 +24,7 @@ from heave_gym.randomize import Draw, apply_draw, draw
 from heave_gym.sensors import N_Y, SS, S, Y, init_sensor_state, pack_sensors, rng_pointers
 from heave_gym.waves import BaseMotion, make_base_motion, make_stream
 
-__all__ = ["Simulation", "episode_rngs", "start_episode"]
+__all__ = ["Simulation", "episode_rngs", "fault_rng", "start_episode"]
 
 
 def episode_rngs(
@@ -34,6 +34,13 @@ def episode_rngs(
     streams, each a function of the seed alone."""
     children = np.random.SeedSequence(int(seed)).spawn(3)
     return tuple(np.random.default_rng(c) for c in children)  # type: ignore[return-value]
+
+
+def fault_rng(seed: int) -> np.random.Generator:
+    """The random fault schedule's generator of episode seed ``seed``: a fourth stream beside
+    :func:`episode_rngs`' (SeedSequence's children do not depend on how many are spawned),
+    so drawing faults moves neither the waves, the noise nor the randomisation."""
+    return np.random.default_rng(np.random.SeedSequence(int(seed)).spawn(4)[3])
 
 
 class Simulation:
@@ -79,24 +86,45 @@ class Simulation:
         self.ss = np.zeros((n, SS.RING + 4 * slots))
         self.cs = np.zeros((n, ctl.state.size))
         self.target = np.zeros((n, 2))  # the global target X_T of each episode, m
+        self.clock = np.zeros(n)  # controller ticks since each episode's start
+        self.faults: list[list[faults.Fault]] = [[] for _ in range(n)]  # each episode's
+        self.fp = np.zeros((n, 1, faults.N_FP))  # one empty slot: no fault
+        self.fs = np.zeros((n, 1, faults.FS.HEAD + 1))
         self.y = np.zeros((n, N_Y))
         self.res = np.zeros((n, N_RES))
         # each environment's sensor-noise generator, and its pointers the kernel draws through
         self._rngs = [np.random.default_rng(0) for _ in range(n)]
         self._rng_pointers = np.stack([rng_pointers(g) for g in self._rngs])
-        # the closed loop's bundles, built once: none of their arrays is ever reassigned
-        p = self.plant
-        self.loop = core.LoopState(p.x, self.ss, self.cs, self.y, self._rng_pointers,
-                                   self.target)  # fmt: skip
-        self.params = core.LoopParams(p.mech, p.hyd, self.sp, handles(ctl, n), self.cp,
-                                      self.dt_ctrl, p.n_sub)  # fmt: skip
-        self._loop_args, self._param_args = tuple(self.loop), tuple(self.params)
+        self._ctl = handles(ctl, n)
+        self._bundle()
         self.motions: list[BaseMotion | None] = [None] * n
         self.stream = None
         self._waves = None  # the stream's arrays when the kernel advances it itself
         self.started = np.zeros(n, bool)  # which environments have an episode
         self.ready = False  # every environment has one: run() may be called
         self._tables = np.empty((n, 0, 6))
+
+    def _bundle(self) -> None:
+        """The closed loop's bundles: built again only when the fault slots grow."""
+        p = self.plant
+        self.loop = core.LoopState(p.x, self.ss, self.cs, self.y, self._rng_pointers,
+                                   self.target, self.clock, self.fs)  # fmt: skip
+        self.params = core.LoopParams(p.mech, p.hyd, self.sp, self._ctl, self.cp, self.fp,
+                                      self.dt_ctrl, p.n_sub)  # fmt: skip
+        self._loop_args, self._param_args = tuple(self.loop), tuple(self.params)
+
+    def _fit_faults(self, slots: int, ring: int) -> None:
+        """Room for ``slots`` faults and a latency ring of ``ring`` slots in every environment
+        (the others' faults and states are kept)."""
+        k, width = self.fp.shape[1], self.fs.shape[2]
+        want = faults.FS.HEAD + 1 + 4 * ring
+        if slots <= k and want <= width:
+            return
+        fp = np.zeros((self.n_envs, max(k, slots), faults.N_FP))
+        fs = np.zeros((self.n_envs, max(k, slots), max(width, want)))
+        fp[:, :k], fs[:, :k, :width] = self.fp, self.fs
+        self.fp, self.fs = fp, fs
+        self._bundle()
 
     def __getstate__(self) -> dict:
         """The controller travels as its name (its layouts hold functions, its step compiled
@@ -113,7 +141,7 @@ class Simulation:
         self.selection = resolve(state["selection"])
         self.controller = self.selection.controller
         self._rng_pointers[:] = np.stack([rng_pointers(g) for g in self._rngs])  # the bundle's
-        self.params.ctl[:] = handles(self.controller, self.n_envs)
+        self._ctl[:] = handles(self.controller, self.n_envs)
 
     def _rows(self, given: np.ndarray | None, nominal: np.ndarray, name: str) -> np.ndarray:
         if given is None:
@@ -137,13 +165,18 @@ class Simulation:
         motion: BaseMotion,
         rng: np.random.Generator,
         q0: Sequence[float] | None = None,
+        episode_faults: Sequence[faults.Fault] = (),
     ) -> None:
         """Start environment ``env`` at rest at ``q0`` (default ``sim.start_pose``) at t = 0 on
-        ``motion``; its sensor noise is drawn from ``rng`` from now on. The target X_T is the
-        tool point's true global position at t = 0 (global fixation)."""
+        ``motion``; its sensor noise is drawn from ``rng`` from now on; ``episode_faults``
+        (:class:`heave_gym.faults.Fault`) happen in it. The target X_T is the tool point's
+        true global position at t = 0 (global fixation)."""
         q0 = np.asarray(self.config.sim.start_pose if q0 is None else q0, dtype=np.float64)
         if any(g is rng for i, g in enumerate(self._rngs) if i != env):
             raise ValueError("rng: already the sensor-noise generator of another environment")
+        episode_faults = list(episode_faults)
+        faults.check_plant(episode_faults, self.plant.mech[env], self.plant.hyd[env], self.config)
+        self._fit_faults(len(episode_faults), faults.ring_slots(episode_faults))
         self.motions[env] = motion
         self._rngs[env] = rng  # kept alive: the kernel draws through its pointers
         self._rng_pointers[env] = rng_pointers(rng)
@@ -166,11 +199,20 @@ class Simulation:
         self.ss[env] = 0.0
         self.ss[env, : ss.size] = ss
         self.res[env] = 0.0
+        self.clock[env] = 0.0
+        self.faults[env] = episode_faults
+        self.fp[env] = faults.pack(episode_faults, self.fp.shape[1])
+        faults.init_state(self.fs[env], base0)
         # the sensor vector before the first tick: the exact rest state on a level base
         self.y[env] = 0.0
         self.y[env, Y.Q : Y.Q + 3] = self.plant.joint_positions()[env]
         self.y[env, Y.PA : Y.PA + 3] = pressures[:, 0]
         self.y[env, Y.PB : Y.PB + 3] = pressures[:, 1]
+
+    def active_faults(self, env: int) -> list[faults.Fault]:
+        """The faults of environment ``env`` active on its last tick."""
+        on = faults.active(self.fp[env], self.fs[env])
+        return [f for f, a in zip(self.faults[env], on, strict=False) if a]
 
     def _stream_fits(self, motion: BaseMotion) -> bool:
         probe = make_stream([motion], self.dt_ctrl)
@@ -213,22 +255,32 @@ class Simulation:
 
 
 def start_episode(
-    sim: Simulation, env: int, seed: int, preset: str | None = None, randomize: bool = False
+    sim: Simulation,
+    env: int,
+    seed: int,
+    preset: str | None = None,
+    randomize: bool = False,
+    episode_faults: Sequence[dict | faults.Fault] | None = None,
 ) -> Draw | None:
     """Start environment ``env`` of ``sim`` on episode ``seed``: its waves (sea state
-    ``preset``, default ``waves.preset``), its sensor noise and, with ``randomize``, its plant
-    and sensor parameters drawn from ``env.randomize`` (else the nominal ones). Returns the
-    draw, if any. The plant rows start from the ones the simulation was built with
-    (``plant_mech``, ``plant_hyd``, ``sp``; the configuration's by default). The env, the vectorized
-    env and the evaluation all start episodes here.
+    ``preset``, default ``waves.preset``), its sensor noise, with ``randomize`` its plant
+    and sensor parameters drawn from ``env.randomize`` (else the nominal ones), and its
+    faults: ``episode_faults`` (fault mappings) or else the parameter file's
+    ``faults.schedule`` and ``faults.random`` draws (:func:`heave_gym.faults.episode_faults`).
+    Returns the draw, if any. The plant rows start from the ones the simulation was built
+    with (``plant_mech``, ``plant_hyd``, ``sp``; the configuration's by default). The env,
+    the vectorized env and the evaluation all start episodes here. A bad fault changes
+    nothing (ConfigError naming it).
     """
     waves, sensors, rand = episode_rngs(seed)
     motion = make_base_motion(sim.config, waves, preset)  # may refuse: before any change
+    chosen = faults.episode_faults(sim.config, fault_rng(seed), episode_faults)
     d = draw(sim.config, rand) if randomize else None
     if d is not None:
         mech, hyd, sp = apply_draw(d, sim.base_mech[env], sim.base_hyd[env], sim.base_sp[env])
     else:
         mech, hyd, sp = sim.base_mech[env], sim.base_hyd[env], sim.base_sp[env]
+    faults.check_plant(chosen, mech, hyd, sim.config)
     sim.plant.mech[env], sim.plant.hyd[env], sim.sp[env] = mech, hyd, sp
-    sim.reset(env, motion, sensors)
+    sim.reset(env, motion, sensors, episode_faults=chosen)
     return d

@@ -105,6 +105,8 @@ def test_every_numeric_leaf_at_its_extremes_runs_or_is_refused():
     failures = []
     for key in LEAVES:
         default = META[key]["value"]
+        if "entries" in META[key]:
+            continue  # a list of mappings (faults.schedule): tests/test_faults.py
         first = default[0] if isinstance(default, tuple) else default
         if isinstance(first, bool | str):
             continue

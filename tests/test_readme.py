@@ -42,6 +42,7 @@ SMALL = {
     "python scripts/heave_response.py": "--latency 0",
     "python scripts/bench_plant.py": "--quick",
     "python scripts/bench_env.py": "--steps 40 --repeats 1",
+    "heave-gym faults --kinds": "--seeds 1 --duration 8 --onset 6 --fault-duration 1",
 }
 
 #: commands that regenerate committed results with their ``--out``: run as written (the
@@ -64,6 +65,8 @@ REGENERATE = {
     "python scripts/error_budget.py --controller enhanced --out "
     "baselines/results/error_budget_enhanced",  # ~1.5 min
     "heave-gym operability --controller enhanced --out baselines/results/operability_enhanced",
+    "heave-gym faults --model agents/models/sac_residual/best_model.zip --out "
+    "baselines/results/faults",
 }
 
 #: commands the README shows that this test does not run, and why
@@ -72,6 +75,9 @@ NOT_RUN = {
     "heave-gym train --pure --out agents/models/sac_pure": "25 min of training",
     "heave-gym train --controller enhanced --warmup 5000 --out "
     "agents/models/sac_residual_enhanced": "30 min of training",
+    "heave-gym evaluate --model agents/models/sac_residual_enhanced/best_model.zip "
+    "--controllers classical --out agents/models/sac_residual_enhanced/evaluation": "2 min; "
+    "the committed agent's evaluations run the same code",
 }
 
 #: the quick start installs: CI's own install runs the second, the wheel test the first

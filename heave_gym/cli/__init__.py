@@ -6,6 +6,7 @@ Commands:
     benchmark    the classical controller, its ablations and the passive case on held-out
                  waves: table, JSON and plots (the main job).
     operability  compensation ratio and joint margin over a grid of Hs × T1 (weather window).
+    faults       the fault matrix: each fault kind at two levels, per controller and agent.
     train        a residual RL agent (SAC, TD3, PPO) on top of the classical controller.
     evaluate     a trained agent beside the classical controller, pure RL and passive.
 
@@ -21,13 +22,13 @@ import sys
 from collections.abc import Sequence
 
 from heave_gym import __version__
-from heave_gym.cli import benchmark, evaluate, operability, seastates, train
+from heave_gym.cli import benchmark, evaluate, faults, operability, seastates, train
 from heave_gym.cli.options import OneLineParser, UsageError, assignment
 from heave_gym.config import ConfigError
 
 __all__ = ["assignment", "build_parser", "main"]
 
-COMMANDS = (seastates, benchmark, operability, train, evaluate)
+COMMANDS = (seastates, benchmark, operability, faults, train, evaluate)
 
 
 def build_parser() -> argparse.ArgumentParser:
