@@ -42,6 +42,7 @@ SMALL = {
     "python scripts/heave_response.py": "--latency 0",
     "python scripts/bench_plant.py": "--quick",
     "python scripts/bench_env.py": "--steps 40 --repeats 1",
+    "heave-gym faults": "--kinds mru_zero --seeds 1 --duration 8 --onset 6 --fault-duration 1",
     "heave-gym faults --kinds": "--seeds 1 --duration 8 --onset 6 --fault-duration 1",
 }
 
