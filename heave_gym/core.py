@@ -424,10 +424,11 @@ def _closed_loop_one(
     faults.apply_rows(fp, fs, p.mech[e], p.hyd[e], mech, hyd)
     rows = (hyd[0], hyd[1], hyd[2])
     q, qd, pa, pb, base, zk, yk, u = ws.q, ws.qd, lp.pa, lp.pb, ws.base, lp.z, lp.y, lp.u
-    u_valve = np.empty(3)
+    faulty = fp.shape[0] > 0 and fp[0, faults.FP.KIND] > 0.0  # faults fill the first slots
+    u_valve = np.empty(3) if faulty else u  # without faults the valves get the commands
     for k in range(log.shape[0]):  # copies, not views: no reference count in the tick loop
         t = s.clock[e] * dt_ctrl
-        if faults.update(fp, fs, t, 0.5 * dt_ctrl, x, X.SD):
+        if faulty and faults.update(fp, fs, t, 0.5 * dt_ctrl, x, X.SD):
             faults.apply_rows(fp, fs, p.mech[e], p.hyd[e], mech, hyd)
         for i in range(3):
             q[i] = x[X.Q + i]
@@ -437,11 +438,14 @@ def _closed_loop_one(
         for j in range(6):
             base[j] = table[k, j]
         draw_noise(bits, zk)
-        faults.before_measure(fp, fs, q, zk, sp)
+        if faulty:
+            faults.before_measure(fp, fs, q, zk, sp)
         measure(q, qd, pa, pb, base, zk, sp, ss, yk)
-        faults.after_measure(fp, fs, t, yk, zk, sp)
+        if faulty:
+            faults.after_measure(fp, fs, t, yk, zk, sp)
         step(yk, res, cp, cs, u)
-        faults.command(fp, fs, u, u_valve)
+        if faulty:
+            faults.command(fp, fs, u, u_valve)
         rk4_tick(x, table, k, u_valve, mech, rows, dt_ctrl, n_sub, ws)
         s.clock[e] += 1.0
         _log_tick(x, table, k, cs, target, mech, q, log)
