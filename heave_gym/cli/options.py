@@ -146,8 +146,8 @@ def seeds_and_duration(p: argparse.ArgumentParser, seeds: int) -> None:
     )
 
 
-def sweep_options(p: argparse.ArgumentParser, seeds: int, out: str) -> None:
-    seeds_and_duration(p, seeds)
+def set_option(p: argparse.ArgumentParser) -> None:
+    """``--set KEY=VALUE``, repeatable: parameter overrides (``args.overrides``)."""
     p.add_argument(
         "--set",
         dest="overrides",
@@ -157,6 +157,11 @@ def sweep_options(p: argparse.ArgumentParser, seeds: int, out: str) -> None:
         metavar="KEY=VALUE",
         help="parameter override, repeatable (e.g. --set hydraulics.supply_pressure=1.2e7)",
     )
+
+
+def sweep_options(p: argparse.ArgumentParser, seeds: int, out: str) -> None:
+    seeds_and_duration(p, seeds)
+    set_option(p)
     p.add_argument(
         "--workers",
         type=positive_int,

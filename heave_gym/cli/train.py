@@ -12,6 +12,8 @@ from heave_gym.cli.options import (
     name_list,
     positive_int,
     require,
+    set_option,
+    with_config,
     writable,
 )
 from heave_gym.config import load_config
@@ -77,6 +79,8 @@ def add(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     env_options(p)  # fmt: skip
+    with_config(p)
+    set_option(p)  # e.g. --set faults.random.count=1: every training episode has a fault
     p.set_defaults(func=run)
 
 
@@ -92,6 +96,8 @@ def run(args: argparse.Namespace) -> int:
     from heave_gym.rl import ModelError, train
 
     kw = env_kwargs_of(args, train=True) | {"sea_state": args.sea_states}
+    overrides = dict(args.overrides)
+    load_config(args.config, overrides=overrides or None)  # a bad key fails before any work
     out = args.out or train_folder(args.algo, args.pure)
     writable(out)
     try:
@@ -99,7 +105,8 @@ def run(args: argparse.Namespace) -> int:
                      hyperparams=args.hyperparams, eval_freq=args.eval_freq,
                      eval_seeds=args.eval_seeds, warmup=args.warmup,
                      checkpoint_freq=args.checkpoint_freq, resume=args.resume,
-                     progress=not args.no_progress)  # fmt: skip
+                     progress=not args.no_progress, config_file=args.config,
+                     overrides=overrides)  # fmt: skip
     except (ModelError, ValueError) as exc:
         print(f"heave-gym train: error: {exc}", file=sys.stderr)
         return 2

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from heave_gym import __version__, evaluation
+from heave_gym.config import Config, load_config
 from heave_gym.evaluation import Episode, split_seeds
 from heave_gym.io import write_json, write_text
 from heave_gym.rl.hyperparameters import ENV_ID, algorithm, constructor_kwargs, load_hyperparams
@@ -47,8 +48,9 @@ def zero_last_layer(model: Any) -> None:
 
 
 def _callbacks(
-    model: Any, out: Path, eval_freq: int, eval_seeds: int, warmup: int, ckpt: int, env_kwargs: dict
-) -> list:
+    model: Any, out: Path, eval_freq: int, eval_seeds: int, warmup: int, ckpt: int,
+    env_kwargs: dict, config: Config,
+) -> list:  # fmt: skip
     from stable_baselines3.common.callbacks import BaseCallback
 
     class Warmup(BaseCallback):
@@ -66,8 +68,9 @@ def _callbacks(
             return True
 
     class Validation(BaseCallback):
-        """Every ``eval_freq`` steps: RMS‖e‖ on the validation seeds (moderate), logged to
-        TensorBoard and to ``curve.csv``; the best model is kept as ``best_model.zip``."""
+        """Every ``eval_freq`` steps: RMS‖e‖ on the validation seeds (moderate, no faults),
+        logged to TensorBoard and to ``curve.csv``; the best model is kept as
+        ``best_model.zip``."""
 
         def __init__(self) -> None:
             super().__init__()
@@ -76,7 +79,7 @@ def _callbacks(
         def _on_step(self) -> bool:
             if self.num_timesteps >= self.next:
                 self.next = self.num_timesteps + eval_freq
-                rms = validation_rms(self.model, env_kwargs, eval_seeds)
+                rms = validation_rms(self.model, env_kwargs, eval_seeds, config=config)
                 self.logger.record("eval/rms_e_mm", rms)
                 self.rows.append((self.num_timesteps, rms, time.time()))
                 _write_curve(out / "curve.csv", self.rows)
@@ -133,16 +136,23 @@ def policy_fn(model: Any) -> Callable[[np.ndarray], np.ndarray]:
     return lambda obs: model.predict(obs, deterministic=True)[0]
 
 
-def validation_rms(model: Any, env_kwargs: dict, n_seeds: int, duration: float = 30.0) -> float:
-    """Mean RMS‖e‖ (mm) of ``model`` on the first validation seeds, moderate sea."""
-    from heave_gym.env import make_config
-
-    config = make_config(None, {})
+def validation_rms(
+    model: Any, env_kwargs: dict, n_seeds: int, duration: float = 30.0,
+    config: Config | None = None,
+) -> float:  # fmt: skip
+    """Mean RMS‖e‖ (mm) of ``model`` on the first validation seeds, moderate sea, for
+    ``config`` (default the parameter file's) without its faults: the healthy plant."""
+    config = healthy(config or load_config())
     kwargs = {k: v for k, v in env_kwargs.items() if k != "sea_state"}
     seeds = split_seeds("validation", n_seeds)
     episodes = [Episode("moderate", s) for s in seeds]
     results = evaluation.evaluate(config, episodes, policy_fn(model), duration=duration, **kwargs)
     return float(np.mean([r.metrics["rms_e"] for r in results]))
+
+
+def healthy(config: Config) -> Config:
+    """``config`` without faults (no schedule, no random draws)."""
+    return config.replace({"faults.schedule": [], "faults.random.count": 0})
 
 
 def train(
@@ -159,10 +169,15 @@ def train(
     checkpoint_freq: int = 50_000,
     resume: Path | None = None,
     progress: bool = True,
+    config_file: Path | None = None,
+    overrides: dict[str, Any] | None = None,
 ) -> Path:
     """Train ``algo`` on HeaveComp-v0 (residual unless ``env_kwargs["classical"]`` is False);
     writes ``model.zip``, ``model.json``, ``curve.csv``, checkpoints and TensorBoard logs into
-    ``out``; returns the model path. ``resume``: a checkpoint zip (its replay buffer beside)."""
+    ``out``; returns the model path. ``resume``: a checkpoint zip (its replay buffer beside).
+    The environments' parameters: ``config_file`` (None: the defaults) with ``overrides``
+    (dotted keys), recorded in ``model.json``; ``faults.random`` there trains with random
+    faults, while the validation that picks ``best_model.zip`` runs without them."""
     import numba
     import torch
     from stable_baselines3.common.vec_env import VecMonitor
@@ -175,8 +190,9 @@ def train(
     numba.set_num_threads(1)
     hp = load_hyperparams(algo, hyperparams)
     steps = int(total_steps or hp["n_timesteps"])
+    config = load_config(config_file, overrides=overrides or None)
     out.mkdir(parents=True, exist_ok=True)
-    env = VecMonitor(HeaveCompVecEnv(int(hp.get("n_envs", 1)), **env_kwargs))
+    env = VecMonitor(HeaveCompVecEnv(int(hp.get("n_envs", 1)), config=config, **env_kwargs))
     env.seed(seed)
     cls = algorithm(algo)
     if resume is not None:
@@ -190,7 +206,8 @@ def train(
         kw = constructor_kwargs(algo, hp, env.action_space.shape[0])
         model = cls(hp["policy"], env, seed=seed, tensorboard_log=str(out / "tb"), **kw)
         zero_last_layer(model)
-    calls = _callbacks(model, out, eval_freq, eval_seeds, warmup, checkpoint_freq, env_kwargs)
+    calls = _callbacks(model, out, eval_freq, eval_seeds, warmup, checkpoint_freq, env_kwargs,
+                       config)
     start = time.time()
     remaining = max(0, steps - model.num_timesteps)
     with warnings.catch_warnings():  # tqdm calls its rich bar (SB3's) experimental
@@ -201,6 +218,8 @@ def train(
     if hasattr(model, "replay_buffer"):  # resumable from the final model too
         save_replay_buffer(model, out / "replay_buffer.pkl")
     meta = {"algo": algo, "env_id": ENV_ID, "env_kwargs": env_kwargs, "hyperparams": hp,
+            **({"config": {"file": str(config_file) if config_file else None,
+                           "overrides": overrides or {}}} if config_file or overrides else {}),
             "timesteps": int(model.num_timesteps), "seed": seed,
             "train_seconds": time.time() - start,
             "observation_shape": list(env.observation_space.shape),
