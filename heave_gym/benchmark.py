@@ -32,10 +32,10 @@ import numpy as np
 from heave_gym import __version__
 from heave_gym._jit import quiet_compile_notice
 from heave_gym.config import Config, load_config
-from heave_gym.controllers import resolve, source_digest
+from heave_gym.controllers import own_sections, resolve, source_digest
 from heave_gym.evaluation import Episode, evaluate
 from heave_gym.io import write_atomic, write_json
-from heave_gym.metrics import FAULT_METRICS, METRICS
+from heave_gym.metrics import ALARM_METRICS, DETECTION_METRICS, FAULT_METRICS, METRICS
 from heave_gym.results import Run, aggregate
 
 __all__ = ["Job", "load_trace", "operability_cell", "operability_grid", "operability_key",
@@ -52,14 +52,18 @@ class Job:
     runs: tuple[Run, ...]
 
 
-def digest(config: Config, duration: float) -> str:
+def digest(config: Config, duration: float, section: str | None = None) -> str:
     """A hash of everything that determines a run's numbers besides its own fields: the
     parameters, the duration, the package version and, for a recorded sea
     (``waves.csv_path``), the recording's bytes. The ``faults`` section counts only when it
-    gives faults (a schedule or random draws): without, its settings change no number."""
+    gives faults (a schedule or random draws): without, its settings change no number. A
+    section that a registered controller reads alone (:attr:`Controller.section
+    <heave_gym.controllers.Controller.section>`) counts only as the run's ``section``."""
     flat = config.flat()
     if not config.faults.schedule and config.faults.random.count == 0:
         flat = {k: v for k, v in flat.items() if not k.startswith("faults.")}
+    others = own_sections() - {section}
+    flat = {k: v for k, v in flat.items() if k.partition(".")[0] not in others}
     inputs = {"config": flat, "duration": duration, "version": __version__}
     if config.waves.csv_path:
         inputs["csv_sha256"] = _file_sha256(Path(config.waves.csv_path))
@@ -157,17 +161,16 @@ def run_sweep(
     faults adds :data:`heave_gym.metrics.FAULT_METRICS` to its runs' metrics."""
     policies = policies or {}
     configs = {name: load_config(config_path, overrides=o or None) for name, o in cells.items()}
-    cell_digests = {name: digest(c, duration) for name, c in configs.items()}
     expected = {name: _metrics_of(c) for name, c in configs.items()}
-    digests = {run.key: cell_digests[run.cell] + (_policy_digest(policies[run.controller])
-                                                  if run.controller in policies
-                                                  else source_digest(run.controller))
-               for run in runs}  # fmt: skip
+    digests = _run_digests(configs, runs, duration, policies)
+    wanted = {run.key: expected[run.cell] | _alarm_metrics(run.controller, policies,
+                                                          configs[run.cell])
+              for run in runs}  # fmt: skip
     want_traces = frozenset(traces)
     done: dict[str, dict[str, Any]] = {}
     pending: list[Run] = []
     for run in runs:
-        record = _load(out, run, digests[run.key], expected[run.cell])
+        record = _load(out, run, digests[run.key], wanted[run.key])
         trace_ok = run.key not in want_traces or (
             record is not None and _trace_ok(out, run, record)
         )
@@ -206,6 +209,34 @@ def run_sweep(
             for future in futures:
                 finish(future.result())
     return done
+
+
+def _run_digests(
+    configs: dict[str, Config], runs: Sequence[Run], duration: float,
+    policies: dict[str, dict[str, Any]],
+) -> dict[str, str]:  # fmt: skip
+    """Run key → digest: its cell's parameters (with its controller's own section), then its
+    controller's source or its agent's model."""
+    cells: dict[tuple[str, str | None], str] = {}
+    out = {}
+    for run in runs:
+        policy = policies.get(run.controller)
+        section = None if policy else resolve(run.controller).controller.section
+        if (run.cell, section) not in cells:
+            cells[run.cell, section] = digest(configs[run.cell], duration, section)
+        own = _policy_digest(policy) if policy else source_digest(run.controller)
+        out[run.key] = cells[run.cell, section] + own
+    return out
+
+
+def _alarm_metrics(
+    controller: str, policies: dict[str, dict[str, Any]], config: Config
+) -> frozenset[str]:
+    """The alarm metrics a run of a fault-detecting controller adds."""
+    if controller in policies or resolve(controller).controller.alarms is None:
+        return frozenset()
+    faulty = config.faults.schedule or config.faults.random.count
+    return frozenset(ALARM_METRICS + (DETECTION_METRICS if faulty else ()))
 
 
 def _orphan_watch(parent: int, period: float = 0.5) -> None:

@@ -84,6 +84,7 @@ __all__ = [
     "joint_reference",
     "pack_controller",
     "pinv_terms",
+    "scaled_joint_reference",
     "start_state",
     "task_command",
     "weighted_pinv",
@@ -322,16 +323,34 @@ def joint_reference(
     vx: float, vy: float, q: np.ndarray, res: np.ndarray, cp: np.ndarray, cs: np.ndarray
 ) -> None:
     """q̇_ref of (13) into cs[CS.QDREF:]: weighted pseudo-inverse plus null-space motion."""
+    scaled_joint_reference(vx, vy, q, res, cp, cs, 1.0, 1.0, 1.0)
+
+
+@kernel
+def scaled_joint_reference(
+    vx: float,
+    vy: float,
+    q: np.ndarray,
+    res: np.ndarray,
+    cp: np.ndarray,
+    cs: np.ndarray,
+    r0: float,
+    r1: float,
+    r2: float,
+) -> None:
+    """q̇_ref of (13) with joint i's W⁻¹ entry and null-space motion scaled by r_i: (13)
+    itself for r_i = 1 (a product with 1.0 is exact), the other two joints doing the task
+    alone for one r_i = 0 (heave_gym.supervisor's locked joint)."""
     j00, j01, j02, j10, j11, j12 = jacobian_terms(q, cp)
     w = CP.WINV
-    p00, p01, p10, p11, p20, p21 = pinv_terms(j00, j01, j02, j10, j11, j12,
-                                              cp[w], cp[w + 1], cp[w + 2])  # fmt: skip
+    p00, p01, p10, p11, p20, p21 = pinv_terms(j00, j01, j02, j10, j11, j12, cp[w] * r0,
+                                              cp[w + 1] * r1, cp[w + 2] * r2)  # fmt: skip
     on = cp[CP.JOINT_ON]
     k0 = cp[CP.K0]
     # q̇_0 = −k_0 ∂h/∂q (15); its projection (I − J_W† J) q̇_0 = q̇_0 − J_W† (J q̇_0)
-    g0 = -k0 * cp[CP.HSCALE] * (q[0] - cp[CP.A])
-    g1 = -k0 * cp[CP.HSCALE + 1] * (q[1] - cp[CP.A + 1])
-    g2 = -k0 * cp[CP.HSCALE + 2] * (q[2] - cp[CP.A + 2])
+    g0 = -k0 * cp[CP.HSCALE] * (q[0] - cp[CP.A]) * r0
+    g1 = -k0 * cp[CP.HSCALE + 1] * (q[1] - cp[CP.A + 1]) * r1
+    g2 = -k0 * cp[CP.HSCALE + 2] * (q[2] - cp[CP.A + 2]) * r2
     jx = j00 * g0 + j01 * g1 + j02 * g2
     jy = j10 * g0 + j11 * g1 + j12 * g2
     cs[CS.QDREF] = on * (p00 * (vx - jx) + p01 * (vy - jy) + g0) + res[RES.JOINT]

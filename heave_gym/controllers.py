@@ -53,8 +53,9 @@ from heave_gym import _jit
 from heave_gym.config import Config, ConfigError
 from heave_gym.layout import Field, Layout, field
 
-__all__ = ["REPORT", "RP", "SIGNATURE", "Controller", "Selection", "Start", "as_controller",
-           "compiled", "handles", "names", "register", "resolve", "source_digest"]  # fmt: skip
+__all__ = ["ALARM_REPORT", "REPORT", "RP", "SIGNATURE", "Controller", "Selection", "Start",
+           "as_controller", "compiled", "handles", "names", "own_sections", "register", "resolve",
+           "source_digest"]  # fmt: skip
 
 _ROW = types.float64[::1]
 #: the step's signature: (y, res, p, s, u) -> None, every array float64, C-contiguous, 1-D
@@ -74,6 +75,15 @@ REPORT: tuple[Field, ...] = (
 RP = Layout("report", "RP", "Controller report (the start of every controller state)",
             list(REPORT)).index  # fmt: skip
 N_REPORT = sum(f.size for f in REPORT)
+
+#: the fields a fault-detecting controller adds to its state (anywhere after REPORT), written
+#: each tick; the evaluation reads them for its alarm metrics (heave_gym.metrics.ALARM_METRICS)
+ALARM_REPORT: tuple[Field, ...] = (
+    field("ALARMS", "1", "alarms raised since the episode's start (rising edges of ALARM_ON)"),
+    field("ALARM_T", "s", "time of the last alarm raised (−1 before the first)"),
+    field("ALARM_ON", "1", "the detectors that fired on the last tick (the controller's bits; "
+          "0: none)"),
+)  # fmt: skip
 
 
 def compiled(fn: Callable[..., None]) -> Any:
@@ -108,7 +118,10 @@ class Controller:
     ``residual_modes``: the env's residual modes it honours (``"valve"``,
     ``"joint_velocity"``, ``"task_velocity"``); ``pure``: for pure RL (``classical=False``),
     a function (rows, mode) → rows with the controller's part of that level switched off, or
-    None when the controller has no such switch.
+    None when the controller has no such switch; ``section``: a section of the parameter file
+    that this controller alone reads (sweep digests count it for its runs only, so adding a
+    controller leaves every other result valid). A state layout that contains
+    :data:`ALARM_REPORT` makes it a fault-detecting controller (:attr:`alarms`).
     """
 
     name: str
@@ -119,10 +132,16 @@ class Controller:
     residual_modes: tuple[str, ...] = ("valve",)
     pure: Callable[[np.ndarray, str], np.ndarray] | None = None
     description: str = ""
+    section: str | None = None
     _handle: list = dataclass_field(default_factory=list, repr=False)
 
     def __post_init__(self) -> None:
         check(self)
+
+    @property
+    def alarms(self) -> int | None:
+        """The offset of :data:`ALARM_REPORT` in its state row, or None (no detection)."""
+        return getattr(self.state.index, "ALARMS", None)
 
     def pack(self, config: Config) -> np.ndarray:
         """Its parameter row from a root Config."""
@@ -160,6 +179,12 @@ def check(c: Controller) -> None:
     if head != want:
         raise ConfigError(f"{where}: its state layout {c.state.name!r} must begin with "
                           f"heave_gym.controllers.REPORT {want}, got {head}")  # fmt: skip
+    if c.alarms is not None:
+        at = c.state.index._fields.index("ALARMS")
+        found = [(f.name, f.size) for f in c.state.fields[at : at + len(ALARM_REPORT)]]
+        if found != [(f.name, f.size) for f in ALARM_REPORT]:
+            raise ConfigError(f"{where}: its state has ALARMS but not the fields of "
+                              f"heave_gym.controllers.ALARM_REPORT in order, got {found}")
     known = ("valve", "joint_velocity", "task_velocity")
     bad = [m for m in c.residual_modes if m not in known]
     if bad or not c.residual_modes:
@@ -226,7 +251,15 @@ def register(controller: Controller, name: str | None = None,
 
 def _builtin() -> None:
     import heave_gym.controller
-    import heave_gym.enhanced  # noqa: F401  (and the stronger baseline)
+    import heave_gym.enhanced
+    import heave_gym.supervisor  # noqa: F401  (the stronger baseline, the fault-aware option)
+
+
+def own_sections() -> frozenset[str]:
+    """The parameter-file sections that a registered controller reads alone
+    (:attr:`Controller.section`)."""
+    _builtin()
+    return frozenset(c.section for c, _ in _REGISTERED.values() if c.section)
 
 
 def names() -> list[str]:

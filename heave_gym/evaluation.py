@@ -26,6 +26,7 @@ from heave_gym.controllers import Controller, Selection, resolve
 from heave_gym.faults import Fault
 from heave_gym.metrics import (
     HeaveResponse,
+    alarm_metrics,
     error_metrics,
     fault_metrics,
     heave_response,
@@ -111,11 +112,14 @@ class Recorder:
     the controller rate (1 kHz) after the ramp-in, plus optional agent-rate traces. With
     fault ``windows`` (per episode (onset, end) s, or None) the metrics of those episodes
     add :func:`heave_gym.metrics.fault_metrics` (joint limits per tick, pressure limits
-    sampled at the agent rate)."""
+    sampled at the agent rate). ``alarms``: the offset of a fault-detecting controller's
+    :data:`~heave_gym.controllers.ALARM_REPORT` in its state, which adds
+    :func:`heave_gym.metrics.alarm_metrics` (the time of the last alarm raised within an agent
+    step stands for all raised in it)."""
 
     def __init__(
         self, config: Config, n: int, n_steps: int, ticks: int, keep_trace: bool,
-        windows: Sequence[tuple[float, float] | None] = (),
+        windows: Sequence[tuple[float, float] | None] = (), alarms: int | None = None,
     ) -> None:  # fmt: skip
         self.m, self.dt_ctrl = ticks, config.sim.dt_ctrl
         self.t = (np.arange(n_steps * ticks) + 1) * self.dt_ctrl
@@ -130,6 +134,9 @@ class Recorder:
         self.out = np.zeros((2, n, n_steps * ticks if faulty else 0), bool)  # joints, pressures
         hyd = config.hydraulics.limits
         self.p_limits = (hyd.floor_pressure, hyd.relief_pressure)
+        self.alarm, self.raised = alarms, np.zeros(n)
+        self.alarm_times: list[list[float]] = [[] for _ in range(n)]
+        self.duration = n_steps * ticks * self.dt_ctrl
 
     def record(self, k: int, log: np.ndarray, sim: Simulation) -> None:
         """Agent step ``k``'s tick log (N, ticks, N_LOG) and the state after it."""
@@ -148,6 +155,11 @@ class Recorder:
             p = sim.plant.state[:, core.X.PA : core.X.PB + 3]
             low, high = self.p_limits
             self.out[1, :, span] = np.any((p < low) | (p > high), axis=1)[:, None]
+        if self.alarm is not None:
+            raised, last = sim.cs[:, self.alarm], sim.cs[:, self.alarm + 1]
+            for i in np.flatnonzero(raised > self.raised):
+                self.alarm_times[i] += [float(last[i])] * int(raised[i] - self.raised[i])
+            self.raised = raised.copy()  # an episode stepped on from rest starts again at 0
         if self.trace.shape[1]:
             row = self.trace[:, k]
             row[:, 0] = (k + 1) * m * self.dt_ctrl
@@ -165,6 +177,9 @@ class Recorder:
             onset, end = self.windows[i]
             out |= fault_metrics(self.t, self.e[i], self.out[0, i], self.out[1, i], onset, end,
                                  self.ramp)  # fmt: skip
+        if self.alarm is not None:
+            onset, end = self.windows[i] or (None, None)
+            out |= alarm_metrics(self.alarm_times[i], onset, end, self.duration)
         return out
 
 
@@ -197,7 +212,8 @@ def _batch(
             options["faults"] = list(ep.faults)
         batch.reset_env(i, unused, options)
     windows = [fault_window(batch.sim.faults[i]) for i in range(n)]
-    rec = Recorder(config, n, n_steps, batch.sim.ticks_per_agent, keep_trace, windows)
+    rec = Recorder(config, n, n_steps, batch.sim.ticks_per_agent, keep_trace, windows,
+                   selection.controller.alarms)  # fmt: skip
     zero = np.zeros((n, batch.task.size))
     obs = batch.obs.copy()
     failed = np.zeros(n, bool)  # episodes ended by a numerical failure: NaN from there on

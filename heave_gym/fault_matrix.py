@@ -3,10 +3,13 @@
 ``heave-gym faults`` runs here, on the benchmark's resumable sweep
 (:func:`heave_gym.benchmark.run_sweep`): one cell per fault and level (the fault given by the
 cell's ``faults.schedule``), the same held-out seeds and waves in every cell, the paper's
-controller, the stronger baseline, the passive case and, with a model, the residual agent
-(and any registered controller). Each run's metrics are the benchmark's and the fault
-window's (:func:`heave_gym.metrics.fault_metrics`: RMS and peak ‖e‖ while the fault acts, time
-above 10 mm, time to recover after it clears, time beyond a joint or a pressure limit).
+controller, its fault-aware option (``supervised``), the stronger baseline, the passive case
+and, with models, residual agents (and any registered controller); a cell without a fault
+(:data:`HEALTHY`) runs the same seeds healthy, for the controllers' cost and false alarms.
+Each run's metrics are the benchmark's and the fault window's
+(:func:`heave_gym.metrics.fault_metrics`: RMS and peak ‖e‖ while the fault acts, time above
+10 mm, time to recover after it clears, time beyond a joint or a pressure limit) and, for a
+fault-detecting controller, its alarms' (:func:`heave_gym.metrics.alarm_metrics`).
 
 :data:`LEVELS` holds the two levels of each kind (a magnitude, or for a kind without one
 the fault's duration), at the targets where the paper's controller is weakest: the knuckle's
@@ -20,7 +23,7 @@ from typing import Any
 
 from heave_gym.faults import parse
 
-__all__ = ["HEADLINE", "LEVELS", "cells", "markdown"]
+__all__ = ["DETECTION", "HEADLINE", "HEALTHY", "LEVELS", "cells", "markdown"]
 
 #: kind → its two levels, (label, fields added to the fault); a kind without a magnitude is
 #: run for two durations (a transient and a long fault), the others for ``duration``
@@ -77,9 +80,19 @@ def cells(kinds: list[str], onset: float, duration: float) -> dict[str, dict[str
     return out
 
 
+#: the detection tables of a fault-detecting controller: (column, metric, digits)
+DETECTION = (("detected (fraction of seeds)", "detected", 2),
+             ("detection delay (s)", "detection_delay", 3),
+             ("false alarms (before the onset)", "false_alarms", 2))  # fmt: skip
+
+#: the cell without a fault: the same seeds healthy (the controllers' cost, false alarms)
+HEALTHY = "healthy"
+
+
 def markdown(summary: dict[str, Any]) -> str:
-    """One table per headline metric: a row per fault and level, a column per controller,
-    mean ± 95 % CI over the seeds."""
+    """The healthy episodes' table, then one table per headline metric (a row per fault and
+    level, a column per controller) and, for each fault-detecting controller, its detection
+    table; mean ± 95 % CI over the seeds."""
     from heave_gym.results import cell_text
 
     controllers, preset = summary["controllers"], summary["sea_state"]
@@ -88,11 +101,29 @@ def markdown(summary: dict[str, Any]) -> str:
              f"{summary['duration']:g} s episodes; each fault from {summary['onset']:g} s for "
              f"{summary['fault_duration']:g} s unless its level says otherwise. Mean ± 95 % "
              "confidence half-width over the seeds.", ""]  # fmt: skip
+    healthy = summary["healthy"][preset]
+    lines += ["### Healthy episodes (the same seeds, no fault)", "",
+              "| controller | RMS‖e‖ (mm) | max ‖e‖ (mm) | false alarms |", "|---|---|---|---|"]
+    for c in controllers:
+        row = [cell_text(healthy[c].get(m), d)
+               for m, d in (("rms_e", 2), ("max_e", 1), ("false_alarms", 2))]  # fmt: skip
+        lines.append(f"| {c} | " + " | ".join(row) + " |")
+    lines.append("")
     for title, metric, digits in HEADLINE:
         lines += [f"### {title}", "", "| fault | " + " | ".join(controllers) + " |",
                   "|---|" + "---|" * len(controllers)]  # fmt: skip
         for cell, table in summary["results"].items():
             row = [cell_text(table[preset][c].get(metric), digits) for c in controllers]
+            lines.append(f"| {cell} | " + " | ".join(row) + " |")
+        lines.append("")
+    detecting = [c for c in controllers if "false_alarms" in healthy[c]]
+    for c in detecting:
+        lines += [f"### Detection: {c}", "",
+                  "| fault | " + " | ".join(t for t, _, _ in DETECTION) + " |",
+                  "|---|" + "---|" * len(DETECTION)]  # fmt: skip
+        for cell, table in summary["results"].items():
+            row = [cell_text(table[preset][c].get(metric), digits)
+                   for _, metric, digits in DETECTION]  # fmt: skip
             lines.append(f"| {cell} | " + " | ".join(row) + " |")
         lines.append("")
     return "\n".join(lines)

@@ -178,7 +178,7 @@ class Layout:
 
 #: the modules that declare the package's layouts, in the order the design doc lists them
 _MODULES = ("kinematics", "dynamics", "controllers", "hydraulics", "sensors", "controller",
-            "faults", "core", "enhanced", "task")  # fmt: skip
+            "faults", "core", "enhanced", "supervisor", "task")  # fmt: skip
 
 
 def layouts() -> dict[str, Layout]:
@@ -188,6 +188,7 @@ def layouts() -> dict[str, Layout]:
     import heave_gym.controller
     import heave_gym.core
     import heave_gym.enhanced
+    import heave_gym.supervisor
     import heave_gym.task  # noqa: F401
 
     order = {f"heave_gym.{m}": i for i, m in enumerate(_MODULES)}

@@ -23,9 +23,12 @@ from typing import NamedTuple
 import numpy as np
 
 __all__ = [
+    "ALARM_METRICS",
+    "DETECTION_METRICS",
     "FAULT_METRICS",
     "METRICS",
     "HeaveResponse",
+    "alarm_metrics",
     "compensation_ratio",
     "error_metrics",
     "fault_metrics",
@@ -145,6 +148,38 @@ def fault_metrics(
         last = bad[-1] == rms.size - 1
         out["recovery"] = float(t[first + bad[-1] + width - 1] - end)  # t: the ticks' ends
         out["recovered"] = 0.0 if last else 1.0
+    return out
+
+
+#: metrics of a fault-detecting controller's alarms (:func:`alarm_metrics`); the detection
+#: metrics with a fault
+ALARM_METRICS = ("alarms", "false_alarms")
+DETECTION_METRICS = ("detected", "detection_delay")
+
+
+def alarm_metrics(
+    times: Sequence[float], onset: float | None, end: float | None, duration: float
+) -> dict[str, float]:
+    """The alarms of one episode, raised at ``times`` (s), against its fault window
+    [onset, end) (None: a healthy episode; end = inf: permanent) in an episode of
+    ``duration`` s:
+
+    - alarms: how many were raised;
+    - false_alarms: how many were raised before the onset (all of them without a fault);
+    - detected: 1 if one was raised inside the window, else 0 (with a fault);
+    - detection_delay: from the onset to the first alarm inside the window, s; the window's
+      length (to the episode's end at most) when none was (with a fault).
+    """
+    t = np.asarray(times, dtype=np.float64)
+    out = {"alarms": float(t.size)}
+    if onset is None:
+        out["false_alarms"] = float(t.size)
+        return out
+    close = min(float(end), duration) if end is not None else duration
+    inside = t[(t >= onset) & (t < close)]
+    out["false_alarms"] = float(np.count_nonzero(t < onset))
+    out["detected"] = float(inside.size > 0)
+    out["detection_delay"] = float(inside.min() - onset) if inside.size else close - onset
     return out
 
 

@@ -167,6 +167,23 @@ enhanced:
   pressure_feedback: {value: 1.0e-8, unit: m/(s Pa), source: "tuned: dynamic pressure feedback, the piston speed commanded per Pa of high-passed load pressure (an equivalent leak across the piston that damps the 8-12 Hz modes)", min: 0.0}
   pressure_highpass: {value: 1.0, unit: Hz, source: "assumed: high-pass of the load pressure fed back: the static load and the waves' slow load swing are not, the 8-12 Hz modes are", gt: 0.0}
 
+# --- the fault-aware option of the paper's controller (heave_gym/supervisor.py): detectors on the
+#     sensor signals and the reactions; thresholds set from healthy training seeds ---
+supervisor:
+  mru_frozen: {value: 10, unit: ticks, source: "assumed: 10 ms of bit-identical MRU frames (a noisy healthy MRU never repeats one)", min: 1, max: 100000}
+  mru_observer: {value: 1.0, unit: s, source: "assumed: time constant of the observers that integrate the MRU's rates and follow its positions slowly: a step of the position stays in the innovation, the rates' noise integrates to < 0.1 mm", gt: 0.0}
+  mru_filter: {value: 0.02, unit: s, source: "assumed: low-pass of the observers' innovations: 20 ms, a sixth of the position noise's spread passes, a step is seen within a few ticks", gt: 0.0}
+  mru_jump: {value: [0.004, 0.002], unit: "m, rad", source: "assumed: alarm level of the filtered innovations of heave and pitch", gt: 0.0}
+  reckon_time: {value: 20.0, unit: s, source: "assumed: the longest dead reckoning on the MRU's rates (their noise integrates to ~0.3 mm in it); a lasting position fault is then accepted", gt: 0.0}
+  pressure_range: {value: [5.0e+4, 1.5e+7], unit: Pa, source: "assumed: plausible transducer readings: half the anti-cavitation floor (an open circuit reads 0) up to 15 % above the relief pressure"}
+  pressure_frozen: {value: 10, unit: ticks, source: "assumed: 10 ms of bit-identical readings (noisy healthy transducers never repeat one)", min: 1, max: 100000}
+  valve_error: {value: 0.005, unit: m, source: "assumed: alarm level of a cylinder's tracking error integral", gt: 0.0}
+  valve_window: {value: 0.2, unit: s, source: "assumed: leak time constant of the tracking error integral: a few valve time constants, a fraction of a wave period", gt: 0.0}
+  hold_time: {value: 2.0, unit: s, source: "assumed: a reaction lasts this long after its detector last fired (a transient fault clears, a lasting one fires again)", min: 0.0}
+  limit_margin: {value: 0.05, unit: "1", source: "assumed: a joint within 5 % of its range's ends counts as at its limit (half the joint-limit term's margin, env.reward.margin_threshold)", gt: 0.0, max: 0.5}
+  hold_gain: {value: 3.0, unit: 1/s, source: "assumed: joint gain of the pose hold, the paper's task-space K_p (controller.kp)", gt: 0.0}
+  ramp_time: {value: 0.2, unit: s, source: "assumed: the valve commands ramp to zero (and back) over this time, not slammed: no pressure spike", gt: 0.0}
+
 # --- the Gymnasium environment: action, observation, reward, randomisation (issue 5) ---
 env:
   residual_mode: {value: valve, unit: "-", source: "assumed: where the agent's action enters (docs/design.md): valve commands, joint-velocity reference or task-space velocity command", choices: [valve, joint_velocity, task_velocity]}

@@ -15,7 +15,14 @@ from pathlib import Path
 from typing import Any
 
 from heave_gym.io import write_json, write_text
-from heave_gym.metrics import FAULT_METRICS, METRICS, compensation_ratio, mean_ci
+from heave_gym.metrics import (
+    ALARM_METRICS,
+    DETECTION_METRICS,
+    FAULT_METRICS,
+    METRICS,
+    compensation_ratio,
+    mean_ci,
+)
 
 __all__ = ["Run", "aggregate", "cell_text", "summary_markdown", "write_summary"]
 
@@ -43,15 +50,16 @@ def aggregate(
     seeds: Sequence[int],
 ) -> dict[str, dict[str, dict[str, dict[str, Any]]]]:
     """preset → controller → metric → {"mean", "ci", "values"} over seeds (the benchmark's
-    metrics, and a fault's where the runs have them); the ratio is per seed against the
-    passive run on the same waves."""
+    metrics, and a fault's and a fault-detecting controller's where the runs have them); the
+    ratio is per seed against the passive run on the same waves."""
     out: dict[str, dict[str, dict[str, dict[str, Any]]]] = {}
     for preset in presets:
         passive = [records[Run(cell, preset, "passive", s).key]["metrics"]["rms_e"] for s in seeds]
         table: dict[str, dict[str, dict[str, Any]]] = {}
         for controller in controllers:
             ms = [records[Run(cell, preset, controller, s).key]["metrics"] for s in seeds]
-            names = [m for m in (*METRICS, *FAULT_METRICS) if m != "ratio" and m in ms[0]]
+            names = [m for m in (*METRICS, *FAULT_METRICS, *ALARM_METRICS, *DETECTION_METRICS)
+                     if m != "ratio" and m in ms[0]]  # fmt: skip
             values = {m: [r[m] for r in ms] for m in names}
             if controller != "passive":
                 values["ratio"] = [compensation_ratio(r["rms_e"], p)

@@ -104,13 +104,21 @@ def test_the_faults_command_writes_its_matrix_and_resumes(tmp_path) -> None:
     table = summary["results"]["mru_zero_10s"]["moderate"]
     # the MRU dropped: the paper's controller sees a still base, and the tool rides the waves
     # as with the valves closed
-    rms = {c: table[c]["fault_rms_e"]["mean"] for c in ("classical", "enhanced", "passive")}
+    rms = {c: table[c]["fault_rms_e"]["mean"]
+           for c in ("classical", "supervised", "enhanced", "passive")}  # fmt: skip
     assert rms["classical"] == pytest.approx(rms["passive"], rel=0.15)
     assert rms["enhanced"] == pytest.approx(rms["passive"], rel=0.15)
-    assert summary["controllers"] == ["classical", "enhanced", "passive"]
+    # the fault-aware option sees the zeros as a frozen MRU at once and holds the pose
+    assert table["supervised"]["detected"]["mean"] == 1.0
+    assert table["supervised"]["detection_delay"]["mean"] < 0.05
+    assert summary["controllers"] == ["classical", "supervised", "enhanced", "passive"]
+    healthy = summary["healthy"]["moderate"]
+    assert healthy["supervised"]["false_alarms"]["mean"] == 0.0
+    assert healthy["supervised"]["rms_e"] == healthy["classical"]["rms_e"]  # bit for bit
+    assert "### Detection: supervised" in (out / "summary.md").read_text()
     assert (out / "faults.png").stat().st_size > 10_000
     runs = sorted((out / "runs").rglob("*.json"))
-    assert len(runs) == 4 * 3 * 2
+    assert len(runs) == 5 * 4 * 2  # the healthy cell and four fault cells
     stamps = [p.stat().st_mtime_ns for p in runs]
     again = subprocess.run(command, capture_output=True, text=True, env=env, timeout=600)
     assert again.returncode == 0, again.stderr[-2000:]

@@ -13,8 +13,8 @@ import heave_gym
 PACKAGE = Path(heave_gym.__file__).resolve().parent
 #: compiled code and what it may lean on: itself, the parameter file and the base-motion tables
 COMPILED_MAY_IMPORT = {"_jit", "layout", "kinematics", "dynamics", "hydraulics", "sensors",
-                       "faults", "controllers", "controller", "enhanced", "core", "task",
-                       "config", "waves"}  # fmt: skip
+                       "faults", "controllers", "controller", "enhanced", "supervisor", "core",
+                       "task", "config", "waves"}  # fmt: skip
 TOOLS = {"metrics", "evaluation", "results", "benchmark", "fault_matrix", "rl", "plots", "io",
          "cli"}  # fmt: skip
 ROOT = PACKAGE.parent

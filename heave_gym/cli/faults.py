@@ -27,11 +27,12 @@ from heave_gym.fault_matrix import LEVELS
 def add(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "faults", help="the fault matrix: every fault kind at two levels, per controller",
-        description="Run each fault kind at two levels (heave_gym.fault_matrix.LEVELS) on "
-        "held-out waves for the given controllers, the passive case and, with --model, a "
-        "trained residual agent: RMS and peak tool-point error while the fault acts, time "
-        "above 10 mm, time to recover, time beyond a joint or pressure limit; a table per "
-        "metric, summary.json, per-run JSON (runs/, resumed) and a heat map (faults.png).",
+        description="Run each fault kind at two levels (heave_gym.fault_matrix.LEVELS), and "
+        "no fault, on held-out waves for the given controllers, the passive case and, with "
+        "--model, trained residual agents: RMS and peak tool-point error while the fault "
+        "acts, time above 10 mm, time to recover, time beyond a joint or pressure limit, "
+        "detection by a fault-detecting controller; a table per metric, summary.json, "
+        "per-run JSON (runs/, resumed) and a heat map (faults.png).",
     )  # fmt: skip
     p.add_argument(
         "--kinds",
@@ -42,13 +43,14 @@ def add(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--controllers",
         type=controller_list,
-        default=["classical", "enhanced"],
-        help="comma-separated controllers (default classical,enhanced) or import paths; the "
-        "passive case always runs",
+        default=["classical", "supervised", "enhanced"],
+        help="comma-separated controllers (default classical,supervised,enhanced) or import "
+        "paths; the passive case always runs",
     )
     p.add_argument(
-        "--model", type=Path, default=None,
-        help="a trained residual agent's zip (row 'residual'; needs the rl extra)",
+        "--model", type=model_row, action="append", default=[], metavar="[NAME=]ZIP",
+        help="a trained residual agent's zip, its row NAME (default 'residual'); repeatable "
+        "(needs the rl extra)",
     )  # fmt: skip
     p.add_argument(
         "--sea-state", default="moderate", choices=list(load_config().waves.presets),
@@ -67,6 +69,15 @@ def add(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def model_row(text: str) -> tuple[str, Path]:
+    """``[NAME=]ZIP`` as (row name, path); the name defaults to ``residual``."""
+    name, sep, path = text.rpartition("=")
+    name = name.strip() if sep else "residual"
+    if not name or not path.strip() or ":" in name or "/" in name:
+        raise argparse.ArgumentTypeError(f"expected [NAME=]ZIP, got {text!r}")
+    return name, Path(path.strip())
+
+
 def run(args: argparse.Namespace) -> int:
     from heave_gym import fault_matrix, plots
     from heave_gym.benchmark import run_sweep
@@ -80,19 +91,25 @@ def run(args: argparse.Namespace) -> int:
                          f"({duration:g} s)")  # fmt: skip
     preset = args.sea_state
     seeds = split_seeds("test", args.seeds)
-    cells = {name: {**overrides, **cell}
-             for name, cell in fault_matrix.cells(args.kinds, args.onset,
-                                                  args.fault_duration).items()}  # fmt: skip
+    faults = {name: {**overrides, **cell}
+              for name, cell in fault_matrix.cells(args.kinds, args.onset,
+                                                   args.fault_duration).items()}  # fmt: skip
+    cells = {fault_matrix.HEALTHY: dict(overrides), **faults}
     for cell in cells.values():
         load_config(args.config, overrides=cell)  # fail early, naming the key
-    rows = list(dict.fromkeys([*args.controllers, "passive"]))
+    models = dict(args.model)
+    if len(models) < len(args.model):
+        raise UsageError("argument --model: two models with one row name")
+    clash = set(models) & {*args.controllers, "passive"}
+    if clash:
+        raise UsageError(f"argument --model: row name {sorted(clash)[0]!r} is a controller's")
     policies = {}
-    if args.model is not None:
+    for name, path in models.items():
         require("rl", "stable_baselines3", "torch")
-        if not args.model.is_file():
-            raise UsageError(f"argument --model: {args.model} is not a file")
-        policies["residual"] = {"model": str(args.model), "env": {"randomize": False}}
-        rows.insert(len(args.controllers), "residual")
+        if not path.is_file():
+            raise UsageError(f"argument --model: {path} is not a file")
+        policies[name] = {"model": str(path), "env": {"randomize": False}}
+    rows = list(dict.fromkeys([*args.controllers, *models, "passive"]))
     compile_notice(parallel=True)
     runs = [Run(c, preset, k, s) for c in cells for k in rows for s in seeds]
     update, close = progress_bar(args, "faults")
@@ -103,12 +120,13 @@ def run(args: argparse.Namespace) -> int:
                             policies=policies)  # fmt: skip
     finally:
         close()
-    results = {c: aggregate(records, c, [preset], rows, seeds) for c in cells}
+    results = {c: aggregate(records, c, [preset], rows, seeds) for c in faults}
     summary = {"command": recorded_command(args.argv), "sea_state": preset, "seeds": seeds,
                "duration": duration, "onset": args.onset,
                "fault_duration": args.fault_duration, "overrides": overrides,
-               "controllers": rows, "model": str(args.model) if args.model else None,
-               "faults": {c: cells[c]["faults.schedule"][0] for c in cells},
+               "controllers": rows, "models": {k: str(v) for k, v in models.items()},
+               "faults": {c: faults[c]["faults.schedule"][0] for c in faults},
+               "healthy": aggregate(records, fault_matrix.HEALTHY, [preset], rows, seeds),
                "results": results}  # fmt: skip
     markdown = fault_matrix.markdown(summary)
     write_summary(args.out, summary, markdown)
