@@ -35,10 +35,11 @@ clears, a lasting one fires again):
   on the position. An innovation that goes on growing under dead reckoning, by the alarm
   level beyond where it settled (5 τ_f), is taken for the rate's fault: the pose is then
   held as for a frozen MRU;
-- a frozen MRU: the pose is held from the joint sensors (the observers follow the position
-  and look for no jump until the hold ends), q̇_ref = k_h (q_hold − q̃)
-  (k_h = ``supervisor.hold_gain``, q_hold the joints when the hold began) in place of (13):
-  the base motion is not compensated (the tool point held still relative to the vessel);
+- a frozen MRU: the arm is brought to its start pose and held there from the joint sensors,
+  q̇_ref = k_h (q_hold − q̃) in place of (13) (k_h = ``supervisor.hold_gain``; q_hold the
+  start pose, which compensates the base at its mean position: the tool then rides the
+  waves as with the valves closed; the observers follow the position and look for no jump
+  until the hold ends);
 - a valve alarm: that joint is locked, its valve command ramped to zero over
   ``supervisor.ramp_time``, and the other two joints, the redundancy of the arm, do the
   task alone: (12)-(13) with each joint's W⁻¹ entry and null-space motion scaled by its
@@ -150,7 +151,8 @@ SUPERVISOR_STATE = Layout("svs", "SVS", "Supervised controller state (the paper'
     field("LOCK_UNTIL", "s", "end of each joint's lock", size=3),
     field("LOCKS", "1", "locks of each joint so far", size=3),
     field("HOLDING", "1", "1: the pose is held"),
-    field("Q_HOLD", "rad, rad, m", "the pose held", size=3),
+    field("Q_HOLD", "rad, rad, m", "the pose where the hold began", size=3),
+    field("Q_START", "rad, rad, m", "the episode's start pose", size=3),
     field("RAMP", "1", "valve command factors r_i (1 open, 0 closed)", size=3),
 ])  # fmt: skip
 SVS = SUPERVISOR_STATE.index
@@ -259,8 +261,9 @@ def _standing(t: float, s: np.ndarray) -> bool:
 def _reference(
     vx: float, vy: float, q: np.ndarray, res: np.ndarray, t: float, p: np.ndarray, s: np.ndarray
 ) -> None:
-    """q̇_ref: (13) on the open valves, or the pose held (a frozen MRU, two valves shut, or
-    one shut and a free joint near its limits)."""
+    """q̇_ref: (13) on the open valves, or a pose held: the start pose for a frozen MRU, the
+    pose where the hold began for two valves shut, or one shut and a free joint near its
+    limits."""
     shut, near = 0, False
     for i in range(3):
         if t < s[SVS.LOCK_UNTIL + i] or s[SVS.RAMP + i] == 0.0:
@@ -271,10 +274,11 @@ def _reference(
     if hold and s[SVS.HOLDING] == 0.0:
         s[SVS.Q_HOLD : SVS.Q_HOLD + 3] = q
     s[SVS.HOLDING] = 1.0 if hold else 0.0
-    if hold:
+    if hold:  # a frozen MRU: the start pose (the base at its mean); else where it stands
+        held = SVS.Q_START if t < s[SVS.FROZEN_UNTIL] else SVS.Q_HOLD
         for i in range(3):
             free = t >= s[SVS.LOCK_UNTIL + i]
-            s[CS.QDREF + i] = p[SV.K_HOLD] * (s[SVS.Q_HOLD + i] - q[i]) if free else 0.0
+            s[CS.QDREF + i] = p[SV.K_HOLD] * (s[held + i] - q[i]) if free else 0.0
     else:  # the valves' factors r_i scale each joint's part
         scaled_joint_reference(vx, vy, q, res, p, s, s[SVS.RAMP], s[SVS.RAMP + 1],
                                s[SVS.RAMP + 2])  # fmt: skip
@@ -336,6 +340,7 @@ def _start(controller: Controller, p: np.ndarray, start: Start) -> np.ndarray:
     s[SVS.DR_T0 : SVS.DR_T0 + 2] = -math.inf
     s[SVS.LOCK_UNTIL : SVS.LOCK_UNTIL + 3] = -math.inf
     s[SVS.RAMP : SVS.RAMP + 3] = 1.0
+    s[SVS.Q_START : SVS.Q_START + 3] = start.q
     return s
 
 
