@@ -6,8 +6,9 @@ the files they read (the first line names the file). Each command runs in a scra
 the checkout (a git repository of its own), with the options that make it small appended
 (:data:`SMALL`); commands that regenerate committed results with ``--out`` run as written
 (:data:`REGENERATE`), but for the trainings, listed with the reason in :data:`NOT_RUN`.
-Afterwards ``git status --porcelain`` of the copy must be empty: the commands write into
-``results/`` (ignored), and a regeneration reproduces the committed bytes.
+After each command ``git status --porcelain`` of the copy must be empty: the commands write
+into ``results/`` (ignored), and a regeneration reproduces the committed bytes. One test per
+command, so that pytest-xdist spreads them over the workers (each worker has its copy).
 """
 
 from __future__ import annotations
@@ -145,23 +146,39 @@ def test_the_quick_start_is_what_ci_runs() -> None:
     assert 'pip install -q -e ".[dev]"' in ci and "python -m pytest -q" in ci
 
 
-def test_every_readme_command_runs_and_leaves_the_checkout_clean(copy: Path) -> None:
-    commands = _commands()
+#: a command that reads what another writes: it runs that one first, in the same copy
+NEEDS = {"heave-gym evaluate --model results/agents/sac_residual/model.zip --seeds 2 "
+         "--duration 10": "heave-gym train"}  # fmt: skip
+
+
+def _to_run() -> list[str]:
     listed = set(NOT_RUN) | {QUICK_START}
-    stale = (listed | REGENERATE) - set(commands)
-    assert not stale, f"listed here but not in the README: {stale}"
-    for command in commands:
-        if command in listed:
-            continue
-        if "pip install" in command:  # the first quick start: the wheel test installs it
-            command = command.split("&&")[-1].strip().removeprefix(".venv/bin/")
-        result = _run(_small(command), copy)
-        tail = f"{command}\n{result.stdout[-2000:]}\n{result.stderr[-3000:]}"
-        assert result.returncode == 0, tail
-        assert "Traceback" not in result.stderr, f"{command}\n{result.stderr[-3000:]}"
+    return [c for c in _commands() if c not in listed]
+
+
+def test_the_lists_here_name_readme_commands() -> None:
+    commands = set(_commands())
+    stale = (set(NOT_RUN) | {QUICK_START} | REGENERATE | set(NEEDS) | set(NEEDS.values()))
+    assert not stale - commands, f"listed here but not in the README: {stale - commands}"
+
+
+def _run_checked(command: str, copy: Path) -> None:
+    if "pip install" in command:  # the first quick start: the wheel test installs it
+        command = command.split("&&")[-1].strip().removeprefix(".venv/bin/")
+    result = _run(_small(command), copy)
+    tail = f"{command}\n{result.stdout[-2000:]}\n{result.stderr[-3000:]}"
+    assert result.returncode == 0, tail
+    assert "Traceback" not in result.stderr, f"{command}\n{result.stderr[-3000:]}"
+
+
+@pytest.mark.parametrize("command", _to_run())
+def test_every_readme_command_runs_and_leaves_the_checkout_clean(command: str, copy: Path) -> None:
+    if command in NEEDS:
+        _run_checked(NEEDS[command], copy)
+    _run_checked(command, copy)
     status = subprocess.run(["git", "status", "--porcelain"], cwd=copy, check=True,
                             capture_output=True, text=True).stdout  # fmt: skip
-    assert status == "", f"README commands changed committed files:\n{status}"
+    assert status == "", f"{command} changed committed files:\n{status}"
 
 
 def test_every_readme_snippet_runs(copy: Path) -> None:
