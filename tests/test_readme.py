@@ -67,8 +67,11 @@ REGENERATE = {
     "python scripts/error_budget.py --controller enhanced --out "
     "baselines/results/error_budget_enhanced",  # ~1.5 min
     "heave-gym operability --controller enhanced --out baselines/results/operability_enhanced",
-    "heave-gym faults --model agents/models/sac_residual/best_model.zip --out "
+    "heave-gym faults --model agents/models/sac_residual/best_model.zip --model "
+    "residual_faults=agents/models/sac_residual_faults/best_model.zip --out "
     "baselines/results/faults",
+    "heave-gym evaluate --model agents/models/sac_residual_faults/best_model.zip --controllers "
+    "classical --out agents/models/sac_residual_faults/evaluation",  # ~1 min
 }
 
 #: commands the README shows that this test does not run, and why
@@ -77,6 +80,11 @@ NOT_RUN = {
     "heave-gym train --pure --out agents/models/sac_pure": "25 min of training",
     "heave-gym train --controller enhanced --warmup 5000 --out "
     "agents/models/sac_residual_enhanced": "30 min of training",
+    "heave-gym train --warmup 5000 --set faults.random.count=1 --set faults.random.kinds="
+    "mru_bias,mru_drift,mru_latency,mru_noise,encoder_jump,potentiometer_noise,pressure_stuck,"
+    "pressure_offset,pressure_open,valve_gain_loss,valve_null_bias,spool_slow,supply_drop,"
+    "air_in_oil,leakage,friction,payload --out agents/models/sac_residual_faults": "30-55 min "
+    "of training",
     "heave-gym evaluate --model agents/models/sac_residual_enhanced/best_model.zip "
     "--controllers classical --out agents/models/sac_residual_enhanced/evaluation": "2 min; "
     "the committed agent's evaluations run the same code",
