@@ -39,6 +39,21 @@ def test_train_writes_model_metadata_curve_and_checkpoints(trained: Path) -> Non
     assert list((trained / "tb").iterdir())
 
 
+def test_train_takes_parameters_records_them_and_refuses_a_bad_key(tmp_path, capsys) -> None:
+    out = tmp_path / "faulty"
+    sets = ["--set", "faults.random.count=1", "--set", "faults.random.onset=[0.0, 0.1]"]
+    assert main(["train", "--steps", "40", "--eval-freq", "40", "--eval-seeds", "1",
+                 "--checkpoint-freq", "0", "--no-progress", *sets, "--out", str(out)]) == 0
+    meta = json.loads((out / "model.json").read_text())
+    assert meta["config"] == {"file": None, "overrides": {"faults.random.count": 1,
+                                                          "faults.random.onset": [0.0, 0.1]}}
+    assert "config" not in meta["env_kwargs"]  # evaluation runs on its own parameters
+    bad = tmp_path / "bad"
+    assert main(["train", "--set", "faults.random.cont=1", "--out", str(bad)]) == 2
+    assert "faults.random.cont: unknown key" in capsys.readouterr().err
+    assert not bad.exists()  # refused before anything was written
+
+
 def test_saved_replay_buffers_hold_what_was_collected(trained: Path) -> None:
     """The pickles hold the collected rows only; loading restores the model's capacity."""
     from stable_baselines3.common.save_util import load_from_pkl
