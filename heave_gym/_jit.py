@@ -123,7 +123,8 @@ tick = njit(cache=True, error_model="numpy")
 entry = njit(cache=True, error_model="numpy")
 entry_parallel = njit(cache=True, error_model="numpy", parallel=True)
 
-__all__ = ["compile_notice", "entry", "entry_parallel", "kernel", "package_stamp", "tick"]
+__all__ = ["compile_notice", "entry", "entry_parallel", "kernel", "kernels_cached", "package_stamp",
+           "tick"]
 
 #: measured (README, Performance) on a 2-core machine: the first closed-loop entry point a
 #: process compiles takes about 25 s (the per-tick stages it calls are compiled with it), the
@@ -139,6 +140,14 @@ def _cached(dispatcher: Any) -> bool:
         return bool(dispatcher._cache._cache_file._load_index())
     except Exception:  # numba's cache internals moved: say nothing rather than guess
         return True
+
+
+def kernels_cached() -> bool:
+    """Whether numba's cache holds both closed-loop entry points (serial and threaded) for
+    the package's source as it is now."""
+    from heave_gym import core
+
+    return _cached(core.advance_closed_loop) and _cached(core.advance_closed_loop_parallel)
 
 
 def compile_notice(parallel: bool = False) -> None:

@@ -16,13 +16,8 @@ from __future__ import annotations
 
 import hashlib
 import json
-import multiprocessing
-import os
-import threading
-import time
 import warnings
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,10 +25,10 @@ from typing import Any
 import numpy as np
 
 from heave_gym import __version__
-from heave_gym._jit import quiet_compile_notice
 from heave_gym.config import Config, load_config
 from heave_gym.controllers import own_sections, resolve, source_digest
 from heave_gym.evaluation import Episode, evaluate
+from heave_gym.executors import Local, RayTasks, materialize, shipped
 from heave_gym.io import write_atomic, write_json
 from heave_gym.metrics import ALARM_METRICS, DETECTION_METRICS, FAULT_METRICS, METRICS
 from heave_gym.results import Run, aggregate
@@ -94,16 +89,10 @@ def _work(
     job: Job,
     duration: float,
     traces: frozenset[str],
-    threads: int,
     policies: dict[str, dict[str, Any]],
 ) -> list[tuple[Run, dict[str, float], np.ndarray | None]]:
     """Worker: run one job's episodes, the controllers' in one batch, each policy's in one;
     traces for the runs named in ``traces``."""
-    if threads:  # a worker process: its parent has said that the kernels compile
-        import numba
-
-        numba.set_num_threads(threads)
-        quiet_compile_notice()
     config = load_config(config_path, overrides=job.overrides or None)
     groups: dict[str, list[Run]] = {}
     for run in job.runs:
@@ -122,6 +111,27 @@ def _work(
         out |= {r.key: (res.metrics, res.trace) for r, res in zip(runs, results, strict=True)}
     return [(run, out[run.key][0], out[run.key][1] if run.key in traces else None)
             for run in job.runs]  # fmt: skip
+
+
+def _shipment(config_path: str | None, policies: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """What a remote worker needs from the driver's disk, by value: the parameter file and
+    each agent's model zip with its ``model.json``."""
+    if policies:
+        from heave_gym.rl.models import model_files
+    return {"config": shipped(config_path) if config_path else None,
+            "policies": {name: (model_files(Path(spec["model"])), spec.get("env"))
+                         for name, spec in policies.items()}}  # fmt: skip
+
+
+def _shipped_work(
+    shipment: dict[str, Any], duration: float, traces: frozenset[str], job: Job
+) -> list[tuple[Run, dict[str, float], np.ndarray | None]]:
+    """:func:`_work` on a remote worker, its files written there from ``shipment``."""
+    config = shipment["config"]
+    config_path = str(materialize(config) / next(iter(config))) if config else None
+    policies = {name: {"model": str(materialize(files) / zip_name), "env": env}
+                for name, ((zip_name, files), env) in shipment["policies"].items()}  # fmt: skip
+    return _work(config_path, job, duration, traces, policies)
 
 
 def _policy(spec: dict[str, Any]) -> tuple[Callable[[np.ndarray], np.ndarray], dict[str, Any]]:
@@ -152,14 +162,18 @@ def run_sweep(
     traces: Iterable[str] = (),
     progress: Callable[[int, int], None] | None = None,
     policies: dict[str, dict[str, Any]] | None = None,
+    executor: Local | RayTasks | None = None,
 ) -> dict[str, dict[str, Any]]:
     """Run (or resume) ``runs``; returns run key → {"run", "metrics", "digest"} for all of
     them. ``cells`` maps each run's cell to its overrides. ``progress(done, total)`` is called
     as runs finish (those found on disk count as done at once). ``policies`` names trained
     agents a run's controller may be: name → {"model": zip path, "env": overrides of its
     environment's arguments} (keyed on the model file's bytes). A cell whose overrides give
-    faults adds :data:`heave_gym.metrics.FAULT_METRICS` to its runs' metrics."""
+    faults adds :data:`heave_gym.metrics.FAULT_METRICS` to its runs' metrics. ``executor``:
+    where the work units (:data:`CHUNK` runs of one cell) run (default :class:`Local`
+    with ``workers``); their results come back here, and only this process writes files."""
     policies = policies or {}
+    executor = executor or Local(workers)
     configs = {name: load_config(config_path, overrides=o or None) for name, o in cells.items()}
     expected = {name: _metrics_of(c) for name, c in configs.items()}
     digests = _run_digests(configs, runs, duration, policies)
@@ -196,18 +210,14 @@ def run_sweep(
         if progress:
             progress(len(done), total)
 
-    if workers <= 1 or len(jobs) <= 1:
-        for job in jobs:
-            finish(_work(config_path, job, duration, want_traces, 0, policies))
+    if executor.remote:
+        shared = (_shipment(config_path, policies), duration, want_traces)
+        results = executor.run(_shipped_work, [(job,) for job in jobs], shared)
     else:
-        threads = max(1, (os.cpu_count() or 1) // workers)
-        ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_orphan_watch,
-                                 initargs=(os.getpid(),)) as pool:  # fmt: skip
-            futures = [pool.submit(_work, config_path, job, duration, want_traces, threads,
-                                   policies) for job in jobs]  # fmt: skip
-            for future in futures:
-                finish(future.result())
+        results = executor.run(_work, [(config_path, job, duration, want_traces, policies)
+                                       for job in jobs])  # fmt: skip
+    for result in results:
+        finish(result)
     return done
 
 
@@ -237,18 +247,6 @@ def _alarm_metrics(
         return frozenset()
     faulty = config.faults.schedule or config.faults.random.count
     return frozenset(ALARM_METRICS + (DETECTION_METRICS if faulty else ()))
-
-
-def _orphan_watch(parent: int, period: float = 0.5) -> None:
-    """Worker initializer: end this worker when its parent process ends (killed, say), instead
-    of finishing a sweep nobody collects."""
-
-    def watch() -> None:
-        while os.getppid() == parent:
-            time.sleep(period)
-        os._exit(1)
-
-    threading.Thread(target=watch, daemon=True, name="orphan-watch").start()
 
 
 def _run_path(out: Path, run: Run) -> Path:

@@ -57,6 +57,16 @@ def test_a_missing_extra_names_it(command, monkeypatch, capsys) -> None:
     _one_line_error(capsys, main(command), "torch", "pip install 'heave-gym[rl]'")
 
 
+@pytest.mark.parametrize("command", ["benchmark", "operability", "faults", "evaluate"])
+def test_executor_ray_without_ray_names_the_extra(command, tmp_path, monkeypatch, capsys) -> None:
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "ray" else real(name, *a))  # fmt: skip
+    model = ["--model", "agents/models/sac_residual/best_model.zip"] if command == "evaluate" else []
+    code = main([command, *model, "--executor", "ray", "--out", str(tmp_path)])
+    _one_line_error(capsys, code, "ray not installed", "pip install 'heave-gym[ray]'")
+
+
 def test_the_progress_bar_needs_rich_or_no_progress(monkeypatch, capsys) -> None:
     real = importlib.util.find_spec
     monkeypatch.setattr(importlib.util, "find_spec",
@@ -80,7 +90,8 @@ def test_benchmark_progress_opens_with_its_total(tmp_path, capsys) -> None:
 
 def test_the_recorded_command_leaves_out_presentation_options() -> None:
     assert cli.options.recorded_command(["benchmark", "--workers", "3", "--no-progress", "--seeds",
-                                  "2", "--workers=1", "--no-plots"]) == (
+                                  "2", "--workers=1", "--no-plots", "--executor", "ray",
+                                  "--address=h:6379", "--address", "h:6379"]) == (
         "heave-gym benchmark --seeds 2"
     )  # fmt: skip
 

@@ -245,10 +245,10 @@ def test_workers_end_when_their_parent_is_killed(tmp_path) -> None:
     script.write_text(
         "import multiprocessing, os, sys, time\n"
         "from concurrent.futures import ProcessPoolExecutor\n"
-        "from heave_gym.benchmark import _orphan_watch\n"
+        "from heave_gym.executors import orphan_watch\n"
         "if __name__ == '__main__':\n"
         "    ctx = multiprocessing.get_context('spawn')\n"
-        "    pool = ProcessPoolExecutor(1, mp_context=ctx, initializer=_orphan_watch,\n"
+        "    pool = ProcessPoolExecutor(1, mp_context=ctx, initializer=orphan_watch,\n"
         "                               initargs=(os.getpid(),))\n"
         "    print(pool.submit(os.getpid).result(), flush=True)\n"
         "    pool.submit(time.sleep, 120)\n"

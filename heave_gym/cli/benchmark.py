@@ -11,6 +11,8 @@ from heave_gym._jit import compile_notice
 from heave_gym.cli.options import (
     checked_overrides,
     controller_list,
+    executor_of,
+    executor_report,
     name_list,
     progress_bar,
     recorded_command,
@@ -56,6 +58,7 @@ def run(args: argparse.Namespace) -> int:
     from heave_gym.results import Run, aggregate, summary_markdown, write_summary
 
     config, overrides = checked_overrides(args)
+    executor = executor_of(args)  # before any work: a missing extra fails at once
     compile_notice(parallel=True)
     presets = args.sea_states or [config.waves.preset]
     controllers = list(dict.fromkeys([*args.controllers, "passive"]))
@@ -67,10 +70,11 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     try:
         records = run_sweep(str(args.config) if args.config else None, {"default": overrides},
-                            runs, duration, args.out, workers=args.workers, traces=traces,
+                            runs, duration, args.out, executor=executor, traces=traces,
                             progress=update)  # fmt: skip
     finally:
         close()
+    executor_report(executor)
     results = aggregate(records, "default", presets, controllers, seeds)
     markdown = summary_markdown(results, len(seeds), duration)
     summary = {"command": recorded_command(args.argv),

@@ -10,6 +10,9 @@ from pathlib import Path
 from heave_gym.cli.options import (
     checked_steps,
     controller_list,
+    executor_of,
+    executor_options,
+    executor_report,
     name_list,
     plural,
     require,
@@ -53,6 +56,7 @@ def add(sub: argparse._SubParsersAction) -> None:
         "import paths module:Controller (the one it was trained on always runs)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    executor_options(p)
     p.set_defaults(func=run)
 
 
@@ -65,6 +69,7 @@ def run(args: argparse.Namespace) -> int:
     overrides = {} if args.randomize is None else {"randomize": args.randomize == "on"}
     out = args.out
     writable(out)  # before any model is loaded
+    executor = executor_of(args)
     models = " and ".join(str(m) for m in (args.model, args.pure_model) if m)
     print(f"heave-gym evaluate: loading {models} (stable-baselines3 zips hold pickled objects, "
           "which can run code: load only files you trust)", file=sys.stderr)  # fmt: skip
@@ -72,10 +77,11 @@ def run(args: argparse.Namespace) -> int:
         summary = evaluate(args.model, out, presets=args.sea_states, n_seeds=args.seeds,
                            duration=args.duration, pure_path=args.pure_model,
                            env_overrides=overrides, controllers=args.controllers,
-                           progress=not args.no_progress)  # fmt: skip
+                           progress=not args.no_progress, executor=executor)  # fmt: skip
     except ModelError as exc:
         print(f"heave-gym evaluate: error: {exc}", file=sys.stderr)
         return 2
+    executor_report(executor)
     print((out / "summary.md").read_text())
     seeds = plural(len(summary["seeds"]), "seed")
     print(f"wrote {out}/ (summary.json, summary.md, plots) for {seeds}")

@@ -12,6 +12,8 @@ from heave_gym.cli.options import (
     UsageError,
     checked_overrides,
     controller_list,
+    executor_of,
+    executor_report,
     name_list,
     positive_float,
     progress_bar,
@@ -84,6 +86,7 @@ def run(args: argparse.Namespace) -> int:
     from heave_gym.results import Run, aggregate, write_summary
 
     config, overrides = checked_overrides(args)
+    executor = executor_of(args)  # before any work: a missing extra fails at once
     duration = args.duration or config.sim.episode_duration
     if not config.waves.ramp_time < args.onset < duration:
         raise UsageError(f"argument --onset: {args.onset:g} s must lie after the ramp-in "
@@ -116,10 +119,11 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     try:
         records = run_sweep(str(args.config) if args.config else None, cells, runs, duration,
-                            args.out, workers=args.workers, progress=update,
+                            args.out, executor=executor, progress=update,
                             policies=policies)  # fmt: skip
     finally:
         close()
+    executor_report(executor)
     results = {c: aggregate(records, c, [preset], rows, seeds) for c in faults}
     summary = {"command": recorded_command(args.argv), "sea_state": preset, "seeds": seeds,
                "duration": duration, "onset": args.onset,

@@ -9,6 +9,8 @@ from heave_gym._jit import compile_notice
 from heave_gym.cli.options import (
     checked_overrides,
     controller_name,
+    executor_of,
+    executor_report,
     floats,
     progress_bar,
     sweep_options,
@@ -67,6 +69,7 @@ def run(args: argparse.Namespace) -> int:
     from heave_gym.results import Run, write_summary
 
     config, overrides = checked_overrides(args)
+    executor = executor_of(args)  # before any work: a missing extra fails at once
     seeds = split_seeds("test", args.seeds)
     duration = args.duration or config.sim.episode_duration
     compile_notice(parallel=True)
@@ -80,9 +83,10 @@ def run(args: argparse.Namespace) -> int:
     update, close = progress_bar(args, "operability")
     try:
         records = run_sweep(str(args.config) if args.config else None, cells, runs, duration,
-                            args.out, workers=args.workers, progress=update)  # fmt: skip
+                            args.out, executor=executor, progress=update)  # fmt: skip
     finally:
         close()
+    executor_report(executor)
     grid = operability_grid(records, args.hs, args.t1, seeds, duration, args.envelope,
                             args.controller)  # fmt: skip
     write_summary(args.out, grid, operability_markdown(grid))

@@ -11,12 +11,15 @@ import sys
 import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import NoReturn
+from typing import TYPE_CHECKING, NoReturn
 
 import yaml
 
 from heave_gym.config import Config, load_config
 from heave_gym.evaluation import MAX_SEEDS, episode_steps
+
+if TYPE_CHECKING:
+    from heave_gym.executors import Local, RayTasks
 
 __all__ = ["OneLineParser", "UsageError", "assignment"]
 
@@ -175,7 +178,43 @@ def sweep_options(p: argparse.ArgumentParser, seeds: int, out: str) -> None:
         help=f"output folder (default {out}); finished runs are kept and resumed",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    executor_options(p)
     with_config(p)  # fmt: skip
+
+
+def executor_options(p: argparse.ArgumentParser) -> None:
+    """``--executor`` and ``--address``: where the runs go (:mod:`heave_gym.executors`)."""
+    p.add_argument(
+        "--executor",
+        choices=["local", "ray"],
+        default="local",
+        help="local (default): worker processes on this machine; ray: Ray tasks on a cluster "
+        "(the ray extra); the numbers are the same",
+    )
+    p.add_argument(
+        "--address",
+        default=None,
+        help="with --executor ray: the cluster to join, e.g. HEAD:6379 (default $RAY_ADDRESS; "
+        "neither: a Ray on this machine, started for the command)",
+    )
+
+
+def executor_of(args: argparse.Namespace) -> Local | RayTasks:
+    """The executor the options ask for (UsageError for --address without Ray, or no Ray)."""
+    from heave_gym.executors import Local, RayTasks
+
+    if args.executor == "local":
+        if args.address:
+            raise UsageError("argument --address: joins a Ray cluster; give --executor ray too")
+        return Local(getattr(args, "workers", 1))
+    require("ray", "ray", why=" (--executor ray)")
+    return RayTasks(address=args.address, num_cpus=getattr(args, "workers", None))
+
+
+def executor_report(executor: Local | RayTasks) -> None:
+    """After a Ray sweep: its tasks, nodes and compilations, one line on stderr."""
+    if executor.remote and executor.stats:
+        print(executor.summary(), file=sys.stderr)
 
 
 def checked_overrides(args: argparse.Namespace) -> tuple[Config, dict[str, object]]:
@@ -209,7 +248,8 @@ def progress_bar(
 
 
 #: options that change how a sweep runs or shows, not its numbers (left out of "command")
-_PRESENTATION = {"--no-progress": 0, "--no-plots": 0, "--workers": 1}
+_PRESENTATION = {"--no-progress": 0, "--no-plots": 0, "--workers": 1, "--executor": 1,
+                 "--address": 1}
 
 
 def recorded_command(argv: Sequence[str]) -> str:

@@ -12,9 +12,11 @@ import numpy as np
 from tqdm import tqdm
 
 from heave_gym import evaluation
+from heave_gym.config import Config
 from heave_gym.evaluation import Episode, episode_steps, split_seeds
+from heave_gym.executors import Local, RayTasks, materialize
 from heave_gym.results import Run, aggregate, summary_markdown, write_summary
-from heave_gym.rl.models import check_fit, load_model, plain, trained_env_kwargs
+from heave_gym.rl.models import check_fit, load_model, model_files, plain, trained_env_kwargs
 from heave_gym.rl.training import policy_fn
 
 
@@ -29,12 +31,15 @@ def evaluate(
     env_overrides: dict[str, Any] | None = None,
     controllers: Sequence[str] = (),
     progress: bool = False,
+    executor: Local | RayTasks | None = None,
 ) -> dict[str, Any]:
     """The controller the agent was trained on (row ``classical`` for the paper's, else the
     controller's name), the residual agent, a pure-RL agent (``pure_path``), any other
     ``controllers`` alone and the passive case side by side on the held-out seeds of each sea
     state, with the benchmark's metrics (mean and 95 % CI); writes summary.json, summary.md
-    and plots into ``out``. ``progress``: a bar of environment steps on stderr."""
+    and plots into ``out``. ``progress``: a bar of environment steps on stderr. ``executor``:
+    a :class:`~heave_gym.executors.RayTasks` runs each sea state's agent as one Ray task
+    (default: all in this process); the numbers are the same."""
     from heave_gym import plots
     from heave_gym.env import make_config
 
@@ -50,6 +55,7 @@ def evaluate(
         _row(base): (None, {**plant, "controller": base}),
         "residual": (policy_fn(model), kwargs),
     }
+    models = {"residual": model_path}  # the agents' model files (a remote worker loads them)
     for name in controllers:
         agents.setdefault(_row(name), (None, {**plant, "controller": name}))
     agents["passive"] = (None, {**plant, "controller": "passive"})
@@ -58,22 +64,28 @@ def evaluate(
         pure_kwargs = trained_env_kwargs(pure_path, env_overrides)
         check_fit(pure_path, pure, config, pure_kwargs)
         agents["pure_rl"] = (policy_fn(pure), pure_kwargs)
+        models["pure_rl"] = pure_path
     records: dict[str, dict[str, Any]] = {}
-    traces: dict[str, dict[str, np.ndarray]] = {}
+    traces: dict[str, dict[str, np.ndarray]] = {p: {} for p in presets}
     n_steps = episode_steps(config, duration)
     bar = tqdm(total=len(presets) * len(agents) * len(seeds) * n_steps, unit="env-step",
                unit_scale=True, desc="evaluate", disable=not progress, file=sys.stderr)  # fmt: skip
     with bar:
-        for preset in presets:
-            traces[preset] = {}
-            for name, (policy, kw) in agents.items():
-                episodes = [Episode(preset, s) for s in seeds]
-                results = evaluation.evaluate(config, episodes, policy, duration=duration,
-                                              keep_trace=True, tick=bar.update, **kw)  # fmt: skip
-                for res in results:
-                    key = Run("eval", preset, name, res.episode.seed).key
-                    records[key] = {"metrics": res.metrics}
-                traces[preset][name] = results[0].trace
+        if executor is not None and executor.remote:
+            files = {name: model_files(path) for name, path in models.items()}
+            calls = [(preset, name, files.get(name), agents[name][1], seeds, duration)
+                     for preset in presets for name in agents]  # fmt: skip
+            groups = executor.run(_remote_group, calls)
+        else:
+            groups = ((preset, name, _group(config, preset, policy, kw, seeds, duration,
+                                            bar.update))
+                      for preset in presets for name, (policy, kw) in agents.items())  # fmt: skip
+        for preset, name, (rows, trace) in groups:
+            for seed, metrics in rows:
+                records[Run("eval", preset, name, seed).key] = {"metrics": metrics}
+            traces[preset][name] = trace
+            if executor is not None and executor.remote:
+                bar.update(len(seeds) * n_steps)
     names = list(agents)
     table = aggregate(records, "eval", presets, names, seeds)
     summary = {"model": str(model_path), "pure_model": str(pure_path) if pure_path else None,
@@ -89,6 +101,33 @@ def evaluate(
     if curve.exists():
         plots.plot_learning_curve(curve, out / "learning_curve.png")
     return summary
+
+
+def _group(
+    config: Config, preset: str, policy: Callable[[np.ndarray], np.ndarray] | None,
+    kw: dict[str, Any], seeds: list[int], duration: float,
+    tick: Callable[[int], object] | None = None,
+) -> tuple[list[tuple[int, dict[str, float]]], np.ndarray]:  # fmt: skip
+    """One agent's episodes on the seeds of one sea state, in one batch: (seed, metrics)
+    per episode and the first seed's trace."""
+    episodes = [Episode(preset, s) for s in seeds]
+    results = evaluation.evaluate(config, episodes, policy, duration=duration, keep_trace=True,
+                                  tick=tick, **kw)  # fmt: skip
+    return [(r.episode.seed, r.metrics) for r in results], results[0].trace
+
+
+def _remote_group(
+    preset: str, name: str, model: tuple[str, dict[str, bytes]] | None, kw: dict[str, Any],
+    seeds: list[int], duration: float,
+) -> tuple[str, str, tuple[list[tuple[int, dict[str, float]]], np.ndarray]]:  # fmt: skip
+    """:func:`_group` on a remote worker, the agent's model written there from ``model``."""
+    from heave_gym.env import make_config
+
+    policy = None
+    if model is not None:
+        zip_name, files = model
+        policy = policy_fn(load_model(materialize(files) / zip_name))
+    return preset, name, _group(make_config(None, {}), preset, policy, kw, seeds, duration)
 
 
 def _row(controller: str) -> str:

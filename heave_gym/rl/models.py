@@ -82,10 +82,26 @@ def replay_buffer_of(checkpoint: Path) -> Path | None:
     return path if path.exists() else None
 
 
+def _metadata_candidates(path: Path) -> tuple[Path, ...]:
+    return (path.with_suffix(".json"), path.parent / "model.json",
+            path.parent.parent / "model.json")  # fmt: skip
+
+
+def model_files(path: Path) -> tuple[str, dict[str, bytes]]:
+    """A model zip and its metadata by value, for a worker that cannot see this disk: the
+    zip's name and {zip name: bytes, "model.json": bytes} (written side by side there with
+    :func:`heave_gym.executors.materialize`, they load as the original)."""
+    path = Path(path)
+    files = {path.name: path.read_bytes()}
+    found = [c for c in _metadata_candidates(path) if c.exists()]
+    if found:
+        files["model.json"] = found[0].read_bytes()
+    return path.name, files
+
+
 def read_metadata(path: Path) -> dict[str, Any]:
     """``model.json`` beside a model zip (for checkpoints: the run folder's)."""
-    for candidate in (path.with_suffix(".json"), path.parent / "model.json",
-                      path.parent.parent / "model.json"):  # fmt: skip
+    for candidate in _metadata_candidates(path):
         if candidate.exists():
             try:
                 meta = json.loads(candidate.read_text(encoding="utf-8"))
