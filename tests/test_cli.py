@@ -62,7 +62,7 @@ def test_executor_ray_without_ray_names_the_extra(command, tmp_path, monkeypatch
     real = importlib.util.find_spec
     monkeypatch.setattr(importlib.util, "find_spec",
                         lambda name, *a: None if name == "ray" else real(name, *a))  # fmt: skip
-    model = ["--model", "agents/models/sac_residual/best_model.zip"] if command == "evaluate" else []
+    model = ["--model", "agents/models/sac_residual/best_model.zip"] * (command == "evaluate")
     code = main([command, *model, "--executor", "ray", "--out", str(tmp_path)])
     _one_line_error(capsys, code, "ray not installed", "pip install 'heave-gym[ray]'")
 

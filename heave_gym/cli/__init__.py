@@ -9,6 +9,7 @@ Commands:
     faults       the fault matrix: each fault kind at two levels, per controller and agent.
     train        a residual RL agent (SAC, TD3, PPO) on top of the classical controller.
     evaluate     a trained agent beside the classical controller, pure RL and passive.
+    sweep        a training campaign: a grid of trainings as Ray Tune trials.
 
 Each command is a module of this package with ``add(subparsers)``, which registers its
 parser, and ``run(args) -> int``, its handler; the options they share are in
@@ -22,13 +23,13 @@ import sys
 from collections.abc import Sequence
 
 from heave_gym import __version__
-from heave_gym.cli import benchmark, evaluate, faults, operability, seastates, train
+from heave_gym.cli import benchmark, evaluate, faults, operability, seastates, sweep, train
 from heave_gym.cli.options import OneLineParser, UsageError, assignment
 from heave_gym.config import ConfigError
 
 __all__ = ["assignment", "build_parser", "main"]
 
-COMMANDS = (seastates, benchmark, operability, faults, train, evaluate)
+COMMANDS = (seastates, benchmark, operability, faults, train, evaluate, sweep)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -294,19 +294,6 @@ def env_options(p: argparse.ArgumentParser) -> None:
     )
 
 
-def env_kwargs_of(args: argparse.Namespace, train: bool) -> dict[str, object]:
-    kw: dict[str, object] = {}
-    if args.residual_mode:
-        kw["residual_mode"] = args.residual_mode
-    if args.pure:
-        kw["classical"] = False
-    if args.randomize is not None or train:
-        kw["randomize"] = args.randomize != "off"
-    if getattr(args, "controller", None):
-        kw["controller"] = args.controller
-    return kw
-
-
 def controller_name(text: str) -> str:
     """A controller name or import path that resolves (argparse's error names it)."""
     from heave_gym.config import ConfigError

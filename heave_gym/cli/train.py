@@ -7,7 +7,6 @@ import sys
 from pathlib import Path
 
 from heave_gym.cli.options import (
-    env_kwargs_of,
     env_options,
     name_list,
     positive_int,
@@ -89,24 +88,30 @@ def train_folder(algo: str, pure: bool) -> Path:
     return Path("results/agents") / f"{algo}_{'pure' if pure else 'residual'}"
 
 
+def settings_of(args: argparse.Namespace) -> dict[str, object]:
+    """The options as a campaign trial's settings (:data:`heave_gym.rl.campaign.SETTINGS`,
+    ``set.KEY`` for each ``--set``): a trial and this command train alike from them."""
+    from heave_gym.rl.campaign import SETTINGS
+
+    settings = {k: getattr(args, k) for k in SETTINGS}
+    settings["randomize"] = args.randomize or "on"
+    return settings | {f"set.{k}": v for k, v in args.overrides}
+
+
 def run(args: argparse.Namespace) -> int:
     require("rl", "stable_baselines3", "torch")
     if not args.no_progress:
         require("rl", "rich", why=" (the progress bar needs it; or --no-progress)")
     from heave_gym.rl import ModelError, train
+    from heave_gym.rl.campaign import train_arguments
 
-    kw = env_kwargs_of(args, train=True) | {"sea_state": args.sea_states}
-    overrides = dict(args.overrides)
-    load_config(args.config, overrides=overrides or None)  # a bad key fails before any work
+    kwargs = train_arguments(settings_of(args))
+    load_config(args.config, overrides=kwargs["overrides"] or None)  # a bad key fails first
     out = args.out or train_folder(args.algo, args.pure)
     writable(out)
     try:
-        path = train(args.algo, out, env_kwargs=kw, total_steps=args.steps, seed=args.seed,
-                     hyperparams=args.hyperparams, eval_freq=args.eval_freq,
-                     eval_seeds=args.eval_seeds, warmup=args.warmup,
-                     checkpoint_freq=args.checkpoint_freq, resume=args.resume,
-                     progress=not args.no_progress, config_file=args.config,
-                     overrides=overrides)  # fmt: skip
+        path = train(args.algo, out, hyperparams=args.hyperparams, resume=args.resume,
+                     progress=not args.no_progress, **kwargs)  # fmt: skip
     except (ModelError, ValueError) as exc:
         print(f"heave-gym train: error: {exc}", file=sys.stderr)
         return 2

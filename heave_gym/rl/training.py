@@ -8,6 +8,7 @@ import io
 import time
 import warnings
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +28,12 @@ from heave_gym.rl.models import (
     save_model,
     save_replay_buffer,
 )
+
+#: hyperparameters a campaign may set that an algorithm's file need not name (stable-baselines3
+#: constructor arguments with defaults)
+HYPERPARAMETERS = ("learning_rate", "gamma", "batch_size", "buffer_size", "learning_starts",
+                   "tau", "train_freq", "gradient_steps", "ent_coef", "n_steps", "n_epochs",
+                   "gae_lambda", "clip_range", "policy_kwargs", "n_envs")  # fmt: skip
 
 
 def zero_last_layer(model: Any) -> None:
@@ -49,7 +56,7 @@ def zero_last_layer(model: Any) -> None:
 
 def _callbacks(
     model: Any, out: Path, eval_freq: int, eval_seeds: int, warmup: int, ckpt: int,
-    env_kwargs: dict, config: Config,
+    env_kwargs: dict, config: Config, hooks: Hooks,
 ) -> list:  # fmt: skip
     from stable_baselines3.common.callbacks import BaseCallback
 
@@ -67,6 +74,23 @@ def _callbacks(
                 self.optimizer.step = self.step
             return True
 
+    calls: list = [_validation(out, eval_freq, eval_seeds, env_kwargs, config,
+                               hooks.on_validation)]
+    if warmup > 0 and not hasattr(model, "actor"):
+        raise ValueError("warmup: critic warm-up needs an off-policy algorithm (sac, td3)")
+    if warmup > 0:
+        calls.append(Warmup())
+    if ckpt > 0:
+        calls.append(_checkpoint(out, ckpt, hooks.on_checkpoint))
+    return calls
+
+
+def _validation(
+    out: Path, eval_freq: int, eval_seeds: int, env_kwargs: dict, config: Config,
+    hook: Callable[[int, float], None] | None,
+) -> Any:  # fmt: skip
+    from stable_baselines3.common.callbacks import BaseCallback
+
     class Validation(BaseCallback):
         """Every ``eval_freq`` steps: RMS‖e‖ on the validation seeds (moderate, no faults),
         logged to TensorBoard and to ``curve.csv``; the best model is kept as
@@ -75,6 +99,14 @@ def _callbacks(
         def __init__(self) -> None:
             super().__init__()
             self.next, self.best, self.rows = 0, np.inf, []
+
+        def _on_training_start(self) -> None:
+            # resumed: the curve so far stays, and best_model.zip is replaced only by a better
+            # one; the next evaluation is the one the interrupted run would have made next
+            self.rows = [r for r in _read_curve(out / "curve.csv") if r[0] <= self.num_timesteps]
+            if self.rows:
+                self.best = min(r[1] for r in self.rows)
+                self.next = self.rows[-1][0] + eval_freq
 
         def _on_step(self) -> bool:
             if self.num_timesteps >= self.next:
@@ -86,19 +118,14 @@ def _callbacks(
                 if rms < self.best:
                     self.best = rms
                     save_model(self.model, out / "best_model.zip")
+                if hook:
+                    hook(self.num_timesteps, rms)
             return True
 
-    calls: list = [Validation()]
-    if warmup > 0 and not hasattr(model, "actor"):
-        raise ValueError("warmup: critic warm-up needs an off-policy algorithm (sac, td3)")
-    if warmup > 0:
-        calls.append(Warmup())
-    if ckpt > 0:
-        calls.append(_checkpoint(out, ckpt))
-    return calls
+    return Validation()
 
 
-def _checkpoint(out: Path, ckpt: int) -> Any:
+def _checkpoint(out: Path, ckpt: int, hook: Callable[[Path], None] | None) -> Any:
     from stable_baselines3.common.callbacks import BaseCallback
 
     class Checkpoint(BaseCallback):
@@ -110,6 +137,9 @@ def _checkpoint(out: Path, ckpt: int) -> Any:
             super().__init__()
             self.next = ckpt
 
+        def _on_training_start(self) -> None:  # resumed: not at once, at the next multiple
+            self.next = (self.num_timesteps // ckpt + 1) * ckpt
+
         def _on_step(self) -> bool:
             if self.num_timesteps >= self.next:
                 self.next = self.num_timesteps + ckpt
@@ -118,9 +148,29 @@ def _checkpoint(out: Path, ckpt: int) -> Any:
                 if hasattr(self.model, "replay_buffer"):
                     name = f"model_replay_buffer_{self.num_timesteps}_steps.pkl"
                     save_replay_buffer(self.model, stem.with_name(name))
+                if hook:
+                    hook(stem.with_suffix(".zip"))
             return True
 
     return Checkpoint()
+
+
+@dataclass(frozen=True)
+class Hooks:
+    """Calls out of a training (a campaign's trial reports through them):
+    ``on_validation(timesteps, rms_e_mm)`` after each validation, ``on_checkpoint(zip)``
+    after each checkpoint is written (its replay buffer beside it)."""
+
+    on_validation: Callable[[int, float], None] | None = None
+    on_checkpoint: Callable[[Path], None] | None = None
+
+
+def _read_curve(path: Path) -> list[tuple[int, float, float]]:
+    """The rows of a ``curve.csv`` (none if there is no such file)."""
+    if not path.exists():
+        return []
+    with open(path, newline="", encoding="utf-8") as handle:
+        return [(int(r[0]), float(r[1]), float(r[2])) for r in list(csv.reader(handle))[1:]]
 
 
 def _write_curve(path: Path, rows: list[tuple[int, float, float]]) -> None:
@@ -171,13 +221,17 @@ def train(
     progress: bool = True,
     config_file: Path | None = None,
     overrides: dict[str, Any] | None = None,
+    hyperparameters: dict[str, Any] | None = None,
+    hooks: Hooks | None = None,
 ) -> Path:
     """Train ``algo`` on HeaveComp-v0 (residual unless ``env_kwargs["classical"]`` is False);
     writes ``model.zip``, ``model.json``, ``curve.csv``, checkpoints and TensorBoard logs into
     ``out``; returns the model path. ``resume``: a checkpoint zip (its replay buffer beside).
     The environments' parameters: ``config_file`` (None: the defaults) with ``overrides``
     (dotted keys), recorded in ``model.json``; ``faults.random`` there trains with random
-    faults, while the validation that picks ``best_model.zip`` runs without them."""
+    faults, while the validation that picks ``best_model.zip`` runs without them.
+    ``hyperparameters``: values over the algorithm's file's (recorded in ``model.json``);
+    ``hooks``: :class:`Hooks` called as validations and checkpoints are made."""
     import numba
     import torch
     from stable_baselines3.common.vec_env import VecMonitor
@@ -189,6 +243,11 @@ def train(
     torch.set_num_threads(1)
     numba.set_num_threads(1)
     hp = load_hyperparams(algo, hyperparams)
+    unknown = sorted(set(hyperparameters or {}) - set(hp) - set(HYPERPARAMETERS))
+    if unknown:
+        raise ValueError(f"hyperparameters: {unknown[0]!r} is not a hyperparameter of {algo} "
+                         f"(its file has {', '.join(sorted(hp))})")  # fmt: skip
+    hp |= hyperparameters or {}
     steps = int(total_steps or hp["n_timesteps"])
     config = load_config(config_file, overrides=overrides or None)
     out.mkdir(parents=True, exist_ok=True)
@@ -207,7 +266,7 @@ def train(
         model = cls(hp["policy"], env, seed=seed, tensorboard_log=str(out / "tb"), **kw)
         zero_last_layer(model)
     calls = _callbacks(model, out, eval_freq, eval_seeds, warmup, checkpoint_freq, env_kwargs,
-                       config)
+                       config, hooks or Hooks())
     start = time.time()
     remaining = max(0, steps - model.num_timesteps)
     with warnings.catch_warnings():  # tqdm calls its rich bar (SB3's) experimental
