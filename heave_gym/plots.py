@@ -27,6 +27,7 @@ import numpy as np
 
 from heave_gym.evaluation import TRACE_NAMES
 from heave_gym.io import write_atomic
+from heave_gym.metrics import mean_ci
 from heave_gym.waves import make_base_motion, sea_config, seastate_summary
 
 if TYPE_CHECKING:
@@ -522,6 +523,32 @@ def plot_learning_curve(curve: Path, path: Path) -> Path:
     ax.grid(alpha=0.3)
     ax.legend()
     ax.set_title("Learning curve: validation seeds, moderate sea, 30 s episodes")
+    return _save(fig, path)
+
+
+def plot_campaign_curves(
+    groups: Mapping[str, Sequence[np.ndarray]], title: str, path: Path
+) -> Path:
+    """Validation RMS‖e‖ against environment steps, one line per group of trials (a
+    campaign's setting, its seeds the members, each an array of rows (timesteps, RMS‖e‖)):
+    the mean over the members and, with two or more, a 95 % band (Student t)."""
+    fig = _figure(7.5, 4.5)
+    ax = fig.subplots()
+    for label, members in groups.items():
+        n = min(len(c) for c in members)
+        steps = members[0][:n, 0]
+        stats = [mean_ci([float(c[i, 1]) for c in members]) for i in range(n)]
+        mean = np.array([m for m, _ in stats])
+        seeds = f"{len(members)} seed{'' if len(members) == 1 else 's'}"
+        line = ax.plot(steps, mean, label=f"{label} ({seeds})")[0]
+        if len(members) > 1:
+            ci = np.array([c for _, c in stats])
+            ax.fill_between(steps, mean - ci, mean + ci, color=line.get_color(), alpha=0.2)
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("validation RMS ‖e‖ (mm)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title)
     return _save(fig, path)
 
 

@@ -15,8 +15,8 @@ PACKAGE = Path(heave_gym.__file__).resolve().parent
 COMPILED_MAY_IMPORT = {"_jit", "layout", "kinematics", "dynamics", "hydraulics", "sensors",
                        "faults", "controllers", "controller", "enhanced", "supervisor", "core",
                        "task", "config", "waves"}  # fmt: skip
-TOOLS = {"metrics", "evaluation", "results", "benchmark", "fault_matrix", "rl", "plots", "io",
-         "cli"}  # fmt: skip
+TOOLS = {"metrics", "evaluation", "results", "executors", "benchmark", "fault_matrix", "rl",
+         "plots", "io", "cli"}  # fmt: skip
 ROOT = PACKAGE.parent
 BELOW_TOOLS = {"env", "vector", "sb3", "render", "plant", "simulation", "batch", "randomize"}
 
@@ -75,9 +75,10 @@ def test_nothing_below_the_tools_imports_a_tool() -> None:
         assert not tools, f"{module}.py imports the tools {sorted(tools)}"
 
 
-def test_importing_the_package_and_its_envs_loads_no_rl_framework() -> None:
-    code = ("import sys, gymnasium as gym, heave_gym, heave_gym.env, heave_gym.vector; "
-            "gym.make('HeaveComp-v0'); rl = ('torch', 'stable_baselines3'); "
+def test_importing_the_package_its_envs_and_commands_loads_no_rl_framework_nor_ray() -> None:
+    code = ("import sys, gymnasium as gym, heave_gym, heave_gym.env, heave_gym.vector, "
+            "heave_gym.cli, heave_gym.benchmark, heave_gym.executors; "
+            "gym.make('HeaveComp-v0'); rl = ('torch', 'stable_baselines3', 'ray'); "
             "print(sorted(m for m in rl if m in sys.modules))")  # fmt: skip
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=300, check=True)  # fmt: skip

@@ -45,6 +45,8 @@ SMALL = {
     "python scripts/bench_env.py": "--steps 40 --repeats 1",
     "heave-gym faults": "--kinds mru_zero --seeds 1 --duration 8 --onset 6 --fault-duration 1",
     "heave-gym faults --kinds": "--seeds 1 --duration 8 --onset 6 --fault-duration 1",
+    "heave-gym sweep agents/campaigns/residual.yaml --list": "",
+    "python scripts/bench_cluster.py": "--repeats 1 --seeds 1 --duration 6",
 }
 
 #: commands that regenerate committed results with their ``--out``: run as written (the
@@ -85,6 +87,17 @@ NOT_RUN = {
     "pressure_offset,pressure_open,valve_gain_loss,valve_null_bias,spool_slow,supply_drop,"
     "air_in_oil,leakage,friction,payload --out agents/models/sac_residual_faults": "30-55 min "
     "of training",
+    "heave-gym sweep agents/campaigns/residual.yaml": "30 trainings, 8 h on 2 CPUs; "
+    "tests/test_campaign.py runs small campaigns",
+    "ray start --head --port 6379": "starts a Ray node that outlives the command; "
+    "tests/test_ray.py starts a two-node cluster",
+    "ray start --address HEAD:6379": "needs a head node at HEAD",
+    "heave-gym operability --executor ray --address HEAD:6379 --out results/operability_map": (
+        "needs a cluster at HEAD; tests/test_ray.py runs it on one"),
+    "RAY_ADDRESS=HEAD:6379 heave-gym faults --executor ray": "needs a cluster at HEAD",
+    "heave-gym sweep agents/campaigns/residual.yaml --address HEAD:6379 --storage /shared/tune": (
+        "needs a cluster at HEAD"),
+    "ray stop": "stops every Ray node of the machine, another test's included",
     "heave-gym evaluate --model agents/models/sac_residual_enhanced/best_model.zip "
     "--controllers classical --out agents/models/sac_residual_enhanced/evaluation": "2 min; "
     "the committed agent's evaluations run the same code",

@@ -47,7 +47,7 @@ import yaml
 from heave_gym.config import ConfigError, load_config
 from heave_gym.evaluation import Episode, split_seeds
 from heave_gym.io import write_atomic, write_json, write_text
-from heave_gym.metrics import mean_ci
+from heave_gym.plots import plot_campaign_curves
 from heave_gym.rl.hyperparameters import ALGOS, load_hyperparams
 from heave_gym.rl.training import HYPERPARAMETERS
 
@@ -481,7 +481,9 @@ def summarize(campaign: Campaign, grid: Any, out: Path) -> dict[str, Any]:
     write_json(out / "summary.json", _finite(summary))
     write_text(out / "summary.md", summary_markdown(summary))
     if curves:
-        plot_campaign_curves(campaign, curves, out / "learning_curves.png")
+        plot_campaign_curves(curve_groups(campaign, curves),
+                             f"Campaign {campaign.name}: mean and 95 % band across seeds",
+                             out / "learning_curves.png")  # fmt: skip
     return summary
 
 
@@ -539,35 +541,15 @@ def _mm(value: float | None) -> str:
     return "–" if value is None else f"{value:.2f}"
 
 
-def plot_campaign_curves(
-    campaign: Campaign, curves: Mapping[str, np.ndarray], path: Path
-) -> Path:
-    """Validation RMS‖e‖ against environment steps, one line per setting (the grid point
-    without its seed): the mean over its seeds and, with two or more, a 95 % band (Student t)."""
-    from heave_gym.plots import _figure, _save
-
+def curve_groups(
+    campaign: Campaign, curves: Mapping[str, np.ndarray]
+) -> dict[str, list[np.ndarray]]:
+    """The trials' validation curves (timesteps, RMS‖e‖) by setting: the grid point without
+    its seed (``all trials`` when the seed is all the grid varies)."""
     groups: dict[str, list[np.ndarray]] = {}
     for point in campaign.points():
         curve = curves.get(trial_label(point))
         if curve is not None and len(curve):
             rest = {k: v for k, v in point.items() if k != "seed"}
             groups.setdefault(trial_label(rest) or "all trials", []).append(curve)
-    fig = _figure(7.5, 4.5)
-    ax = fig.subplots()
-    for label, members in groups.items():
-        n = min(len(c) for c in members)
-        steps = members[0][:n, 0]
-        values = np.array([c[:n, 1] for c in members])
-        stats = [mean_ci(list(col)) for col in values.T]
-        mean = np.array([m for m, _ in stats])
-        line = ax.plot(steps, mean, label=f"{label} ({len(members)} seed"
-                       f"{'' if len(members) == 1 else 's'})")[0]  # fmt: skip
-        if len(members) > 1:
-            ci = np.array([c for _, c in stats])
-            ax.fill_between(steps, mean - ci, mean + ci, color=line.get_color(), alpha=0.2)
-    ax.set_xlabel("environment steps")
-    ax.set_ylabel("validation RMS ‖e‖ (mm)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_title(f"Campaign {campaign.name}: mean and 95 % band across seeds")
-    return _save(fig, path)
+    return groups
