@@ -117,11 +117,14 @@ class RayTasks:
     ) -> Iterator[Any]:
         import ray
 
+        from heave_gym._jit import package_stamp
+
         started = self._connect(ray)
         try:
             task = ray.remote(num_cpus=self.cpus, max_retries=RAY_RETRIES)(_ray_task)
             refs = [ray.put(value) for value in shared]
-            pending = [task.remote(fn, *refs, *call) for call in calls]
+            stamp = package_stamp()
+            pending = [task.remote(stamp, fn, *refs, *call) for call in calls]
             while pending:
                 ready, pending = ray.wait(pending, num_returns=1)
                 result, stats = ray.get(ready[0])
@@ -156,14 +159,21 @@ class RayTasks:
                    else ""))  # fmt: skip
 
 
-def _ray_task(fn: Callable[..., Any], *args: Any) -> tuple[Any, TaskStats]:
+def _ray_task(stamp: str, fn: Callable[..., Any], *args: Any) -> tuple[Any, TaskStats]:
     """A Ray task: ``fn(*args)`` on one numba thread; the first task of a node with a cold
-    kernel cache compiles them under :func:`compile_lock` while the others wait for it."""
+    kernel cache compiles them under :func:`compile_lock` while the others wait for it.
+    ``stamp``: the driver's :func:`~heave_gym._jit.package_stamp`; a worker whose heave-gym
+    differs (another version or an edited copy) refuses to run rather than give other numbers."""
     import numba
     import ray
 
-    from heave_gym._jit import kernels_cached, quiet_compile_notice
+    import heave_gym
+    from heave_gym._jit import kernels_cached, package_stamp, quiet_compile_notice
 
+    if package_stamp() != stamp:
+        raise RuntimeError(f"the heave-gym of this Ray worker ({Path(heave_gym.__file__).parent}"
+                           f", node {ray.get_runtime_context().get_node_id()[:12]}) is not the "
+                           "driver's: install the same heave-gym on every node")  # fmt: skip
     numba.set_num_threads(1)
     quiet_compile_notice()
     start = time.perf_counter()

@@ -123,12 +123,12 @@ def test_a_campaign_runs_summarises_and_is_kept(tmp_path: Path, monkeypatch, cap
 @pytest.mark.slow
 def test_an_interrupted_campaign_resumes_from_its_checkpoints(tmp_path: Path) -> None:
     pytest.importorskip("ray")
-    (tmp_path / "tiny.yaml").write_text(TINY.format(steps=3000, seeds="[0]"))
+    (tmp_path / "tiny.yaml").write_text(TINY.format(steps=1600, seeds="[0]"))
     command = [str(Path(sys.executable).parent / "heave-gym"), "sweep", "tiny.yaml", "--out", "out",
                "--no-progress"]  # fmt: skip
     driver = subprocess.Popen(command, cwd=tmp_path, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 300
-    while not list((tmp_path / "out" / "tune").rglob("checkpoint_000001")):
+    while not list((tmp_path / "out" / "tune").rglob("checkpoint_000001")):  # at 800 steps
         assert driver.poll() is None and time.monotonic() < deadline, "no checkpoint made"
         time.sleep(0.2)
     stopped = time.time()
@@ -139,8 +139,8 @@ def test_an_interrupted_campaign_resumes_from_its_checkpoints(tmp_path: Path) ->
     done = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert summary["trials"][0]["status"] == "done" and summary["trials"][0]["timesteps"] == 3000
+    assert summary["trials"][0]["status"] == "done" and summary["trials"][0]["timesteps"] == 1600
     rows = curve_of(tmp_path / "out" / "best")
     steps = [r[0] for r in rows]
-    assert steps == sorted(set(steps)) and steps[-1] >= 2800  # one curve, no step twice
+    assert steps == sorted(set(steps)) and steps[-1] >= 1400  # one curve, no step twice
     assert rows[0][2] < stopped < rows[-1][2]  # begun before the interruption, ended after

@@ -78,6 +78,15 @@ def test_two_nodes_give_the_local_files_compile_once_and_survive_a_killed_worker
     assert len(cold.stats) == -(-len(RUNS) // bm.CHUNK)
     assert [s.compiled > 0 for s in cold.stats].count(True) == 1, cold.summary()
 
+    # resumed on Ray: only the runs whose files are gone are run again
+    gone = [tmp_path / "cold" / "runs" / f"{run.key}.json" for run in RUNS[3:13]]
+    for path in gone:
+        path.unlink()
+    again = RayTasks(address=cluster.address)
+    sweep(tmp_path / "cold", again)
+    assert len(again.stats) == 2  # 10 runs: two work units of at most 8
+    assert files(tmp_path / "cold") == local
+
     killed: list[int] = []
     stop = threading.Event()
     killer = threading.Thread(target=kill_first_task, args=(killed, stop))
@@ -128,3 +137,22 @@ def test_address_without_ray_is_refused(tmp_path: Path, capsys) -> None:
     code = main(["benchmark", "--address", "10.0.0.1:6379", "--out", str(tmp_path)])
     assert code == 2
     assert "--address" in capsys.readouterr().err
+
+
+def test_a_worker_with_another_heave_gym_refuses_to_run(cluster, tmp_path: Path,
+                                                         monkeypatch) -> None:  # fmt: skip
+    """Ray workers import the package from the driver's working folder when it has one: an
+    edited copy there is found out, not run."""
+    import shutil
+
+    import heave_gym
+
+    copy = tmp_path / "heave_gym"
+    shutil.copytree(Path(heave_gym.__file__).parent, copy,
+                    ignore=shutil.ignore_patterns("__pycache__"))  # fmt: skip
+    with open(copy / "core.py", "a") as handle:
+        handle.write("\n# an edit\n")
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(RuntimeError, match="is not the driver's"):
+        sweep(tmp_path / "out", RayTasks(address=cluster.address))
+    assert not list((tmp_path / "out").rglob("*.json"))
