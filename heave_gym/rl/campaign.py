@@ -33,6 +33,7 @@ import hashlib
 import itertools
 import json
 import math
+import os
 import shutil
 import sys
 import tempfile
@@ -248,6 +249,9 @@ def trial(space: dict[str, Any]) -> None:
         with tempfile.TemporaryDirectory() as tmp:
             _pack(work, Path(tmp), zip_path)
             tune.report(dict(last), checkpoint=tune.Checkpoint.from_directory(tmp))
+        for old in zip_path.parent.iterdir():  # Tune holds it now: the older ones can go
+            if f"_{_steps_of(zip_path)}_steps" not in old.name:
+                old.unlink()
 
     kwargs = train_arguments(settings)
     train(settings["algo"], work, resume=resume, progress=False,
@@ -272,7 +276,7 @@ def _pack(work: Path, into: Path, zip_path: Path | None) -> None:
             shutil.copy2(work / name, into / name)
     if zip_path is not None:
         (into / "checkpoints").mkdir()
-        for path in zip_path.parent.glob(f"*_{zip_path.stem.split('_')[-2]}_steps*"):
+        for path in zip_path.parent.glob(f"*_{_steps_of(zip_path)}_steps*"):
             shutil.copy2(path, into / "checkpoints" / path.name)
 
 
@@ -286,9 +290,13 @@ def _restore(work: Path) -> Path | None:
         return None
     with checkpoint.as_directory() as folder:
         shutil.copytree(folder, work, dirs_exist_ok=True)
-    zips = sorted((work / "checkpoints").glob("model_*_steps.zip"),
-                  key=lambda p: int(p.stem.split("_")[-2]))  # fmt: skip
+    zips = sorted((work / "checkpoints").glob("model_*_steps.zip"), key=_steps_of)
     return zips[-1] if zips else None
+
+
+def _steps_of(checkpoint: Path) -> int:
+    """The steps of a training checkpoint's name (``model_<n>_steps.zip``)."""
+    return int(checkpoint.stem.split("_")[-2])
 
 
 def heldout_errors(
@@ -341,6 +349,9 @@ def run_campaign(
 
     out = Path(out).resolve()
     storage = storage or str(out / "tune")
+    if "://" not in storage:  # a folder: Tune wants it absolute
+        storage = str(Path(storage).resolve())
+    address = address or os.environ.get("RAY_ADDRESS")
     _check_same_campaign(out, campaign)
     _quiet_ray()
     started = not ray.is_initialized()
@@ -372,7 +383,6 @@ def run_campaign(
 def _quiet_ray() -> None:
     """Ray Train and Tune's per-checkpoint notices and hints off (warnings stay)."""
     import logging
-    import os
 
     os.environ.setdefault("TUNE_WARN_EXCESSIVE_EXPERIMENT_CHECKPOINT_SYNC_THRESHOLD_S", "0")
     for name in ("ray.train", "ray.tune"):
