@@ -55,7 +55,7 @@ def digest(config: Config, duration: float, section: str | None = None) -> str:
     section that a registered controller reads alone (:attr:`Controller.section
     <heave_gym.controllers.Controller.section>`) counts only as the run's ``section``."""
     flat = config.flat()
-    if not config.faults.schedule and config.faults.random.count == 0:
+    if not gives_faults(config):
         flat = {k: v for k, v in flat.items() if not k.startswith("faults.")}
     others = own_sections() - {section}
     flat = {k: v for k, v in flat.items() if k.partition(".")[0] not in others}
@@ -64,6 +64,11 @@ def digest(config: Config, duration: float, section: str | None = None) -> str:
         inputs["csv_sha256"] = _file_sha256(Path(config.waves.csv_path))
     blob = json.dumps(inputs, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def gives_faults(config: Config) -> bool:
+    """Whether ``config``'s episodes have faults: a schedule or random draws."""
+    return bool(config.faults.schedule) or config.faults.random.count > 0
 
 
 def _array_sha256(array: np.ndarray) -> str:
@@ -245,8 +250,7 @@ def _alarm_metrics(
     """The alarm metrics a run of a fault-detecting controller adds."""
     if controller in policies or resolve(controller).controller.alarms is None:
         return frozenset()
-    faulty = config.faults.schedule or config.faults.random.count
-    return frozenset(ALARM_METRICS + (DETECTION_METRICS if faulty else ()))
+    return frozenset(ALARM_METRICS + (DETECTION_METRICS if gives_faults(config) else ()))
 
 
 def _run_path(out: Path, run: Run) -> Path:
@@ -260,7 +264,7 @@ def _trace_path(out: Path, run: Run) -> Path:
 def _metrics_of(config: Config) -> frozenset[str]:
     """The metrics a run of ``config`` records: the benchmark's, and a fault's with faults."""
     names = set(METRICS) - {"ratio"}
-    if config.faults.schedule or config.faults.random.count:
+    if gives_faults(config):
         names |= set(FAULT_METRICS)
     return frozenset(names)
 
