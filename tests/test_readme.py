@@ -198,7 +198,15 @@ def _run_checked(command: str, copy: Path) -> None:
     assert "Traceback" not in result.stderr, f"{command}\n{result.stderr[-3000:]}"
 
 
-@pytest.mark.parametrize("command", _to_run())
+#: README commands that take a minute or more besides the regenerations (run first)
+LONG = {"python scripts/bench_cluster.py", "python scripts/tune_controller.py --calibrate-ff"}
+
+
+@pytest.mark.parametrize(
+    "command",
+    [pytest.param(c, marks=pytest.mark.slow) if c in REGENERATE | LONG or c in NEEDS else c
+     for c in _to_run()],
+)
 def test_every_readme_command_runs_and_leaves_the_checkout_clean(command: str, copy: Path) -> None:
     if command in NEEDS:
         _run_checked(NEEDS[command], copy)
