@@ -93,6 +93,7 @@ def test_a_campaign_runs_summarises_and_is_kept(tmp_path: Path, monkeypatch, cap
     assert main(["sweep", "tiny.yaml", "--out", "out"]) == 0  # progress bar on
     captured = capsys.readouterr()
     assert "sweep tiny" in captured.err and "trial" in captured.err
+    assert "Traceback" not in captured.err
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert [r["status"] for r in summary["trials"]] == ["done", "done"]
     assert [r["point"] for r in summary["trials"]] == [{"seed": 0}, {"seed": 1}]
@@ -137,7 +138,7 @@ def test_an_interrupted_campaign_resumes_from_its_checkpoints(tmp_path: Path) ->
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["trials"][0]["status"] == "unfinished"
     done = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stderr[-3000:]
+    assert done.returncode == 0 and "Traceback" not in done.stderr, done.stderr[-3000:]
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["trials"][0]["status"] == "done" and summary["trials"][0]["timesteps"] == 1600
     rows = curve_of(tmp_path / "out" / "best")

@@ -229,15 +229,25 @@ def _text(value: Any) -> str:
 def trial(space: dict[str, Any]) -> None:
     """A Tune trial: one training (resumed from the trial's checkpoint if it has one), its
     validations and checkpoints reported, then its held-out error."""
-    from ray import tune
-
-    from heave_gym.rl.training import Hooks, train
-
     _quiet_ray()
     campaign = Campaign(**space["campaign"])
     point = {k: space[k] for k in campaign.grid}
     settings = campaign.settings(point)
-    work = Path(tune.get_context().get_trial_dir()) / "agent"
+    # the training's own folder: scratch outside Tune's trial folder, which Tune copies to its
+    # storage as it goes (what resumes or shows the trial goes there in its checkpoints)
+    work = Path(tempfile.mkdtemp(prefix="heave-gym-trial-"))
+    try:
+        _train_and_report(campaign, settings, work)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def _train_and_report(campaign: Campaign, settings: dict[str, Any], work: Path) -> None:
+    """The trial's training in ``work``, its reports and its held-out error."""
+    from ray import tune
+
+    from heave_gym.rl.training import Hooks, train
+
     resume = _restore(work)
     last: dict[str, Any] = {}
 
