@@ -69,6 +69,9 @@ def test_the_committed_agent_is_a_trial_of_the_example_campaign() -> None:
         ("train: {sea_states: [stormy]}", "sea_states ['stormy']"),
         ("resources: {cpus: 0}", "resources.cpus: expected a positive number"),
         ("evaluate: {seed: 3}", "evaluate.seed: unknown key"),
+        ("evaluate: {seeds: 0}", "evaluate.seeds: expected 1..10000"),
+        ("evaluate: {sea_states: [stormy]}", "evaluate.sea_states ['stormy']"),
+        ("evaluate: {duration: 2.0}", "evaluate.duration"),
         ("[1, 2]", "expected a mapping"),
     ],
 )

@@ -32,7 +32,6 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
-import math
 import os
 import shutil
 import sys
@@ -46,9 +45,10 @@ import numpy as np
 import yaml
 
 from heave_gym.config import ConfigError, load_config
-from heave_gym.evaluation import Episode, split_seeds
-from heave_gym.io import write_atomic, write_json, write_text
+from heave_gym.evaluation import MAX_SEEDS, Episode, episode_steps, split_seeds
+from heave_gym.io import write_atomic, write_json
 from heave_gym.plots import plot_campaign_curves
+from heave_gym.results import write_summary
 from heave_gym.rl.hyperparameters import ALGOS, load_hyperparams
 from heave_gym.rl.training import HYPERPARAMETERS
 
@@ -128,12 +128,29 @@ def load_campaign(path: Path) -> Campaign:
         raise CampaignError(f"{path}: resources.cpus: expected a positive number, got {cpus!r}")
     evaluate = {**EVALUATE, **_mapping(data.get("evaluate", {}), "evaluate", path)}
     _known(evaluate, EVALUATE, "evaluate.", path)
+    _check_evaluate(evaluate, path)
     campaign = Campaign(str(data.get("name") or path.stem), train, algorithms,
                         {k: list(v) for k, v in grid.items()}, float(cpus), evaluate,
                         hashlib.sha256(text.encode()).hexdigest()[:16])  # fmt: skip
     for point in campaign.points():
         _check_trial(campaign.settings(point), point, path)
     return campaign
+
+
+def _check_evaluate(evaluate: Mapping[str, Any], path: Path) -> None:
+    """CampaignError naming the ``evaluate`` key a trial's held-out evaluation would fail
+    on, after its training."""
+    seeds, presets, duration = evaluate["seeds"], evaluate["sea_states"], evaluate["duration"]
+    if not isinstance(seeds, int) or isinstance(seeds, bool) or not 1 <= seeds <= MAX_SEEDS:
+        raise CampaignError(f"{path}: evaluate.seeds: expected 1..{MAX_SEEDS}, got {seeds!r}")
+    known = list(load_config().waves.presets)
+    if not isinstance(presets, list) or not presets or not set(presets) <= set(known):
+        raise CampaignError(f"{path}: evaluate.sea_states {presets!r}: expected a list of "
+                            f"{', '.join(known)}")  # fmt: skip
+    try:
+        episode_steps(load_config(), None if duration is None else float(duration))
+    except (TypeError, ValueError) as exc:
+        raise CampaignError(f"{path}: evaluate.duration: {exc}") from None
 
 
 def _mapping(node: Any, where: str, path: Path) -> dict[str, Any]:
@@ -463,7 +480,9 @@ class _Progress:
 
 
 def _steps(settings: Mapping[str, Any]) -> int:
-    return int(settings["steps"] or load_hyperparams(settings["algo"])["n_timesteps"])
+    """A trial's steps, as :func:`heave_gym.rl.training.train` counts them."""
+    hp = load_hyperparams(settings["algo"]) | hyperparameters_of(settings)
+    return int(settings["steps"] or hp["n_timesteps"])
 
 
 # --- the summary -------------------------------------------------------------------------
@@ -498,8 +517,7 @@ def summarize(campaign: Campaign, grid: Any, out: Path) -> dict[str, Any]:
     summary = {"campaign": campaign.name, "digest": campaign.digest,
                "evaluate": campaign.evaluate, "trials": trials,
                "best": best[0]["trial"] if best else None}  # fmt: skip
-    write_json(out / "summary.json", _finite(summary))
-    write_text(out / "summary.md", summary_markdown(summary))
+    write_summary(out, summary, summary_markdown(summary))
     if curves:
         plot_campaign_curves(curve_groups(campaign, curves),
                              f"Campaign {campaign.name}: mean and 95 % band across seeds",
@@ -524,16 +542,6 @@ def _curve(path: Path) -> np.ndarray:
     if not path.exists():
         return np.zeros((0, 2))
     return np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)[:, :2]
-
-
-def _finite(node: Any) -> Any:
-    if isinstance(node, float) and not math.isfinite(node):
-        return None
-    if isinstance(node, dict):
-        return {k: _finite(v) for k, v in node.items()}
-    if isinstance(node, list):
-        return [_finite(v) for v in node]
-    return node
 
 
 def summary_markdown(summary: Mapping[str, Any]) -> str:
