@@ -157,6 +157,13 @@ class EnvBatch:
             return self.sea_states[int(rng.integers(len(self.sea_states)))]
         return self.sea_states[0] if self.sea_states else None
 
+    def step_counts(self) -> dict[str, np.ndarray]:
+        """Each environment's physics steps since its reset, (N,) each: ``steps`` taken,
+        ``rejected`` by the error estimate, ``cuts`` (steps shortened to land on an end-stop
+        contact or release); :meth:`heave_gym.plant.Plant.step_counts`."""
+        counts = self.sim.plant.step_counts().astype(np.int64)
+        return {"steps": counts[:, 0], "rejected": counts[:, 1], "cuts": counts[:, 2]}
+
     def discard(self, i: int) -> None:
         """Let environment ``i`` be stepped once more although its episode ended (its result
         is thrown away by the caller, who resets it next): a failed state is replaced by the

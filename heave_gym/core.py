@@ -1,16 +1,19 @@
-"""The compiled core: plant state layout, right-hand side and the fixed-step integrator.
+"""The compiled core: plant state layout, right-hand side and the integrator.
 
 Everything here is a numba kernel in gymnax style: arrays and packed parameters in, arrays
 out (in place), no globals but index constants, a leading batch dimension. One call advances
-every environment of a batch by a whole number of controller ticks, each made of ``n_sub``
-physics steps of classical RK4, with no Python in between. The one state outside the arrays is
-each environment's sensor-noise ``numpy.random.Generator``: the closed loop draws from it
-through its pointers (:func:`heave_gym.sensors.rng_pointers`) and so advances it in place,
-as ``rng.standard_normal`` would (inside the parallel call, with no serial refill before it).
+every environment of a batch by a whole number of controller ticks with no Python in between,
+each tick by classical RK4 steps: sized per tick from an embedded error estimate (the
+default, :func:`adaptive_tick`), or ``n_sub`` fixed ones (:func:`rk4_tick`). The one state
+outside the arrays is each environment's sensor-noise ``numpy.random.Generator``: the closed
+loop draws from it through its pointers (:func:`heave_gym.sensors.rng_pointers`) and so
+advances it in place, as ``rng.standard_normal`` would (inside the parallel call, with no
+serial refill before it).
 
 Plant state ``x`` (one row per environment, float64): :data:`STATE`, indices ``X.*`` (the
 joint positions and velocities, both chambers' pressures, the spools' positions and
-velocities; table in docs/design.md, "Packed rows"). The tick log is :data:`LOG_ROW`.
+velocities; table in docs/design.md, "Packed rows"). The tick log is :data:`LOG_ROW`, the adaptive
+stepper's own state (its next step, its counts) :data:`STEPPER`.
 
 Base motion enters as a table of ``(h, ḣ, ḧ, φ, φ̇, φ̈)`` at the controller ticks (from
 :mod:`heave_gym.waves`); inside a tick the integrator evaluates it by quintic Hermite
@@ -30,7 +33,7 @@ from heave_gym._jit import entry, entry_parallel, kernel, tick
 from heave_gym.controller import global_tool_position
 from heave_gym.controllers import RP, as_controller
 from heave_gym.dynamics import base_frame_acceleration, cylinder_geometry, mass_bias_terms
-from heave_gym.hydraulics import clamp_pressure, cylinder_rates, spool_rates
+from heave_gym.hydraulics import HYD, clamp_pressure, cylinder_rates, spool_rates
 from heave_gym.kinematics import MECH, tool_position_kernel
 from heave_gym.layout import Layout, field
 from heave_gym.sensors import N_NOISE, N_Y, bit_generator, draw_noise, measure
@@ -46,6 +49,24 @@ STATE = Layout("x", "X", "Plant state", [
 ])  # fmt: skip
 X = STATE.index
 NX = STATE.size
+
+STEPPER = Layout("st", "ST", "Stepper state (one row per environment)", [
+    field("H", "s", "the step the adaptive stepper tries next (its last estimate)"),
+    field("STEPS", "1", "physics steps taken since the episode's start"),
+    field("REJECTED", "1", "steps tried and rejected: error estimate above the tolerance"),
+    field("EVENTS", "1", "steps cut short to land on an end-stop contact or release"),
+    field("FRESH", "1", "1 when K is the right-hand side at the current state, else 0"),
+    field("U", "1", "the valve commands K was evaluated with", size=3),
+    field("XP", "m", "the piston positions at the state K was evaluated at", size=3),
+    field("XS", "x", "the state K was evaluated at (K is used only while x equals it)",
+          size=NX),
+    field("K", "x/s", "the right-hand side there (first same as last)", size=NX),
+])  # fmt: skip
+ST = STEPPER.index
+N_ST = STEPPER.size
+#: an end-stop contact is located when the step that crosses it ends within this
+#: penetration of the stop (or is the smallest step), m
+EVENT_TOL = 1.0e-6
 
 
 @kernel
@@ -138,19 +159,26 @@ class Workspace(NamedTuple):
     k2: np.ndarray
     k3: np.ndarray
     k4: np.ndarray
+    k5: np.ndarray  # the adaptive step's right-hand side at its end
     xt: np.ndarray
+    xn: np.ndarray  # the adaptive step's end, until accepted
+    w: np.ndarray  # inverse error scales of the state's entries
     base: np.ndarray
     base_mid: np.ndarray
+    base_end: np.ndarray
     q: np.ndarray
     qd: np.ndarray
+    xp: np.ndarray  # piston positions at the last right-hand side's state
+    xp0: np.ndarray  # piston positions at the adaptive step's start
 
 
 @kernel
 def workspace() -> Workspace:
     """Fresh :class:`Workspace`."""
     return Workspace(
-        np.empty(NX), np.empty(NX), np.empty(NX), np.empty(NX), np.empty(NX), np.empty(6),
-        np.empty(6), np.empty(3), np.empty(3),
+        np.empty(NX), np.empty(NX), np.empty(NX), np.empty(NX), np.empty(NX), np.empty(NX),
+        np.empty(NX), np.empty(NX), np.empty(6), np.empty(6), np.empty(6), np.empty(3),
+        np.empty(3), np.empty(3), np.empty(3),
     )  # fmt: skip
 
 
@@ -175,8 +203,10 @@ def plant_rhs(
     mech: np.ndarray,
     hyd: tuple[np.ndarray, np.ndarray, np.ndarray],
     dx: np.ndarray,
+    xp: np.ndarray,
 ) -> None:
-    """Time derivative ``dx`` of the plant state ``x`` for valve commands ``u[3]``.
+    """Time derivative ``dx`` of the plant state ``x`` for valve commands ``u[3]``, and the
+    piston positions x_i = l_i − l_closed,i in ``xp[3]`` (the end stops' event functions).
 
     Joint torques τ = C(q)ᵀ F (18) from the piston forces, then M(q) q̈ = τ − b(q, q̇, base).
     ``felt`` is :func:`heave_gym.dynamics.base_frame_acceleration` of ``base``; ``hyd`` holds
@@ -202,6 +232,9 @@ def plant_rhs(
     dx[X.PB], dx[X.PB + 1], dx[X.PB + 2] = b1, b2, b3
     dx[X.S], dx[X.S + 1], dx[X.S + 2] = d1, d2, d3
     dx[X.SD], dx[X.SD + 1], dx[X.SD + 2] = e1, e2, e3
+    xp[0] = l1 - mech[MECH.L_CLOSED]
+    xp[1] = l2 - mech[MECH.L_CLOSED + 1]
+    xp[2] = l3 - mech[MECH.L_CLOSED + 2]
 
 
 def rhs(
@@ -218,6 +251,7 @@ def rhs(
         mech,
         (hyd[0], hyd[1], hyd[2]),
         dx,
+        np.empty(3),
     )
     return dx
 
@@ -254,23 +288,269 @@ def rk4_tick(
     fb = base_frame_acceleration(b, mech)
     for j in range(n_sub):
         s0 = j / n_sub
-        plant_rhs(x, b, fb, u, mech, hyd, k1)
+        plant_rhs(x, b, fb, u, mech, hyd, k1, ws.xp)
         for i in range(NX):
             xt[i] = x[i] + 0.5 * h * k1[i]
         base_at(table, k, s0 + 0.5 / n_sub, dt_ctrl, bm)
         fm = base_frame_acceleration(bm, mech)
-        plant_rhs(xt, bm, fm, u, mech, hyd, k2)
+        plant_rhs(xt, bm, fm, u, mech, hyd, k2, ws.xp)
         for i in range(NX):
             xt[i] = x[i] + 0.5 * h * k2[i]
-        plant_rhs(xt, bm, fm, u, mech, hyd, k3)
+        plant_rhs(xt, bm, fm, u, mech, hyd, k3, ws.xp)
         for i in range(NX):
             xt[i] = x[i] + h * k3[i]
         base_at(table, k, (j + 1.0) / n_sub, dt_ctrl, b)
         fb = base_frame_acceleration(b, mech)
-        plant_rhs(xt, b, fb, u, mech, hyd, k4)
+        plant_rhs(xt, b, fb, u, mech, hyd, k4, ws.xp)
         for i in range(NX):
             x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         guard_pressures(x, hyd)
+
+
+@kernel
+def _clip1(v: float) -> float:
+    return min(max(v, -1.0), 1.0)
+
+
+@kernel
+def _start_derivative(
+    x: np.ndarray,
+    st: np.ndarray,
+    table: np.ndarray,
+    k: int,
+    dt_ctrl: float,
+    u: np.ndarray,
+    mech: np.ndarray,
+    hyd: tuple[np.ndarray, np.ndarray, np.ndarray],
+    ws: Workspace,
+) -> None:
+    """The right-hand side at the tick's start into ``ws.k1`` and the piston positions into
+    ``ws.xp0``: the last step's end derivative (first same as last) when it was taken at this
+    state and the rows have not changed, with the spool accelerations moved to the new
+    commands (the only part of the right-hand side u enters, linearly:
+    s̈ = ω_v² (clip(u) − s) − 2ζ_v ω_v ṡ); else evaluated, with the base at the start of
+    tick ``k`` of ``table``."""
+    fresh = st[ST.FRESH] > 0.0
+    if fresh:
+        for i in range(NX):
+            if x[i] != st[ST.XS + i]:
+                fresh = False
+                break
+    if fresh:
+        for i in range(NX):
+            ws.k1[i] = st[ST.K + i]
+        for i in range(3):
+            du = _clip1(u[i]) - _clip1(st[ST.U + i])
+            ws.k1[X.SD + i] += hyd[i][HYD.SPOOL_W2] * du
+            ws.xp0[i] = st[ST.XP + i]
+    else:
+        b = ws.base
+        base_at(table, k, 0.0, dt_ctrl, b)
+        plant_rhs(x, b, base_frame_acceleration(b, mech), u, mech, hyd, ws.k1, ws.xp0)
+
+
+@kernel
+def error_weights(
+    tol: float, tol_p: float, hyd: tuple[np.ndarray, np.ndarray, np.ndarray], w: np.ndarray
+) -> None:
+    """Inverse error scales ``w`` of the adaptive step (:func:`adaptive_tick`): the local
+    error allowed per step is ``tol_p`` Pa in each pressure and ``tol`` times 1 rad or 1 m
+    (q), 1 rad/s or 1 m/s (q̇), the spool stroke (s) and ω_v times it (ṡ)."""
+    for i in range(3):
+        w[X.Q + i] = w[X.QD + i] = w[X.S + i] = 1.0 / tol
+        w[X.PA + i] = w[X.PB + i] = 1.0 / tol_p
+        w[X.SD + i] = 1.0 / (tol * math.sqrt(hyd[i][HYD.SPOOL_W2]))
+
+
+@kernel
+def _stop_crossing(xp0: np.ndarray, xp1: np.ndarray, hyd: tuple) -> float:
+    """The fraction θ ∈ [0, 1) of a step at which a piston first meets or leaves an end stop
+    (x = 0, x = stroke), by the secant of its position; 2 when none does, or when the step
+    ends within :data:`EVENT_TOL` of the stop it crosses (located)."""
+    theta = 2.0
+    for i in range(3):
+        stroke = hyd[i][HYD.STROKE]
+        for j in range(2):
+            g0 = -xp0[i] if j == 0 else xp0[i] - stroke  # penetration, > 0 in contact
+            g1 = -xp1[i] if j == 0 else xp1[i] - stroke
+            if (g0 > 0.0) != (g1 > 0.0) and abs(g1) > EVENT_TOL:
+                theta = min(theta, g0 / (g0 - g1))
+    return theta
+
+
+@kernel
+def _trial_step(
+    x: np.ndarray,
+    table: np.ndarray,
+    k: int,
+    s0: float,
+    s1: float,
+    hs: float,
+    u: np.ndarray,
+    mech: np.ndarray,
+    hyd: tuple[np.ndarray, np.ndarray, np.ndarray],
+    dt_ctrl: float,
+    ws: Workspace,
+) -> float:
+    """One RK4 step of ``hs`` from ``x`` (its derivative in ``ws.k1``) over fractions
+    [s0, s1] of tick ``k``: the end state (pressure-guarded) into ``ws.xn``, the right-hand
+    side there into ``ws.k5``, its piston positions into ``ws.xp``; returns the weighted
+    error estimate max_i |h/6 (k4 − k5)|_i w_i."""
+    k1, k2, k3, k4, k5, xt, xn, w = ws.k1, ws.k2, ws.k3, ws.k4, ws.k5, ws.xt, ws.xn, ws.w
+    bm, be, xp = ws.base_mid, ws.base_end, ws.xp
+    for i in range(NX):
+        xt[i] = x[i] + 0.5 * hs * k1[i]
+    base_at(table, k, 0.5 * (s0 + s1), dt_ctrl, bm)
+    fm = base_frame_acceleration(bm, mech)
+    plant_rhs(xt, bm, fm, u, mech, hyd, k2, xp)
+    for i in range(NX):
+        xt[i] = x[i] + 0.5 * hs * k2[i]
+    plant_rhs(xt, bm, fm, u, mech, hyd, k3, xp)
+    for i in range(NX):
+        xt[i] = x[i] + hs * k3[i]
+    base_at(table, k, s1, dt_ctrl, be)
+    fe = base_frame_acceleration(be, mech)
+    plant_rhs(xt, be, fe, u, mech, hyd, k4, xp)
+    for i in range(NX):
+        xn[i] = x[i] + hs / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    guard_pressures(xn, hyd)
+    plant_rhs(xn, be, fe, u, mech, hyd, k5, xp)
+    err = 0.0
+    for i in range(NX):
+        err = max(err, abs(hs / 6.0 * (k4[i] - k5[i])) * w[i])
+    return err
+
+
+@kernel
+def _step_length(t: float, h: float, cut: float, dt_ctrl: float) -> float:
+    """The next step's length at ``t`` into the tick: ``cut`` when a contact is being
+    located, else ``h``, stretched to land on the tick's end or split in two equal steps
+    rather than leave a sliver."""
+    if cut > 0.0:
+        return cut
+    rest = dt_ctrl - t
+    if h >= rest * (1.0 - 1e-12):
+        return rest
+    if 2.0 * h > rest:
+        return 0.5 * rest
+    return h
+
+
+@kernel
+def _factor(err: float) -> float:
+    """Step-size factor for a weighted error estimate ``err`` (the estimate is of a third-
+    order solution: error ∝ h⁴), with a safety of 0.9, between 0.2 and 5."""
+    return 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err**-0.25))
+
+
+@kernel
+def _keep(st: np.ndarray, x: np.ndarray, h: float, u: np.ndarray, ws: Workspace) -> None:
+    """Store the next step and the derivative at ``x`` for the next tick (:data:`STEPPER`)."""
+    st[ST.H] = h
+    st[ST.FRESH] = 1.0
+    for i in range(NX):
+        st[ST.XS + i] = x[i]
+        st[ST.K + i] = ws.k1[i]
+    for i in range(3):
+        st[ST.U + i] = u[i]
+        st[ST.XP + i] = ws.xp0[i]
+
+
+@tick
+def adaptive_tick(
+    x: np.ndarray,
+    st: np.ndarray,
+    table: np.ndarray,
+    k: int,
+    u: np.ndarray,
+    mech: np.ndarray,
+    hyd: tuple[np.ndarray, np.ndarray, np.ndarray],
+    dt_ctrl: float,
+    h_max: float,
+    h_min: float,
+    ws: Workspace,
+) -> None:
+    """Advance ``x`` in place over controller tick ``k`` by RK4 steps sized to a tolerance.
+
+    Each step is classical RK4 (the stages of :func:`rk4_tick`) plus the right-hand side k5
+    at its end, which is the next step's k1 (first same as last, across ticks too:
+    :func:`_start_derivative`). The same stages give a third-order solution
+    x + h/6 (k1 + 2k2 + 2k3 + k5), so e = h/6 (k4 − k5) estimates the local error; a step is
+    accepted when max_i |e_i| w_i ≤ 1 (``ws.w``: :func:`error_weights`) or it is ``h_min``
+    long, and the next one is h · :func:`_factor`, at most ``h_max``. The steps land on the
+    tick's end (the commands change there), and a step in which a piston meets or leaves an
+    end stop is cut back by the secant of its position until it ends within
+    :data:`EVENT_TOL` of the stop (the contact force has a kink there, which a step across it
+    would resolve only to first order). ``st``: the :data:`STEPPER` row, which carries the
+    next step and the end derivative from tick to tick and counts the steps.
+    """
+    _start_derivative(x, st, table, k, dt_ctrl, u, mech, hyd, ws)
+    t, h, cut = 0.0, min(max(st[ST.H], h_min), h_max), 0.0
+    for _ in range(4 * int(dt_ctrl / h_min) + 16):  # a bound no finite run reaches
+        hs = _step_length(t, h, cut, dt_ctrl)
+        last = t + hs >= dt_ctrl * (1.0 - 1e-12)
+        s1 = 1.0 if last else (t + hs) / dt_ctrl
+        err = _trial_step(x, table, k, t / dt_ctrl, s1, hs, u, mech, hyd, dt_ctrl, ws)
+        if not err <= 1.0e300:  # not finite: hand the state on, the caller stops the run
+            x[:] = ws.xn
+            break
+        smallest = hs <= h_min * (1.0 + 1e-9)
+        if err > 1.0 and not smallest:
+            st[ST.REJECTED] += 1.0
+            h, cut = hs * _factor(err), 0.0
+            continue
+        theta = _stop_crossing(ws.xp0, ws.xp, hyd)
+        if theta < 1.0 and not smallest:
+            st[ST.EVENTS] += 1.0
+            cut = max(theta * hs, h_min)
+            continue
+        for i in range(NX):
+            x[i] = ws.xn[i]
+            ws.k1[i] = ws.k5[i]
+        for i in range(3):
+            ws.xp0[i] = ws.xp[i]
+        st[ST.STEPS] += 1.0
+        t += hs
+        # a step shortened to land (on the tick's end, a contact) keeps the longer estimate
+        h = min(hs * _factor(err) if hs >= h else max(h, hs * _factor(err)), h_max)
+        cut = 0.0
+        if last:
+            break
+    _keep(st, x, h, u, ws)
+
+
+class StepParams(NamedTuple):
+    """How the physics steps are sized (scalars, part of the entry points' bundles)."""
+
+    n_sub: int  # fixed: RK4 steps per tick; adaptive: the largest step is dt_ctrl / n_sub
+    dt_min: float  # s, adaptive: the smallest step
+    tolerance: float  # adaptive: the local error tolerance (:func:`error_weights`); 0: fixed
+    pressure_tolerance: float  # Pa, adaptive: the pressures' local error tolerance
+
+
+@tick
+def physics_tick(
+    x: np.ndarray,
+    st: np.ndarray,
+    table: np.ndarray,
+    k: int,
+    u: np.ndarray,
+    mech: np.ndarray,
+    hyd: tuple[np.ndarray, np.ndarray, np.ndarray],
+    dt_ctrl: float,
+    n_sub: int,
+    dt_min: float,
+    tolerance: float,
+    ws: Workspace,
+) -> None:
+    """Controller tick ``k``'s physics: :func:`adaptive_tick` (its error weights in ``ws.w``,
+    :func:`error_weights`), or with ``tolerance`` 0 ``n_sub`` fixed steps of
+    :func:`rk4_tick`; ``st`` (the :data:`STEPPER` row) counts them."""
+    if tolerance > 0.0:
+        adaptive_tick(x, st, table, k, u, mech, hyd, dt_ctrl, dt_ctrl / n_sub, dt_min, ws)
+    else:
+        rk4_tick(x, table, k, u, mech, hyd, dt_ctrl, n_sub, ws)
+        st[ST.STEPS] += n_sub
 
 
 class PlantParams(NamedTuple):
@@ -280,39 +560,50 @@ class PlantParams(NamedTuple):
     mech: np.ndarray  # (N, MECH_SIZE)
     hyd: np.ndarray  # (N, 3, N_HYD)
     dt_ctrl: float  # s, the controller tick
-    n_sub: int  # RK4 steps per tick
+    n_sub: int  # :class:`StepParams`
+    dt_min: float
+    tolerance: float
+    pressure_tolerance: float
 
 
 @entry
-def _advance_one(e: int, x: np.ndarray, tables: np.ndarray, u: np.ndarray, plant: tuple) -> None:
+def _advance_one(
+    e: int, x: np.ndarray, st: np.ndarray, tables: np.ndarray, u: np.ndarray, plant: tuple
+) -> None:
     p = PlantParams(*plant)
     ws = workspace()
-    xe, table, ue, mech, hyd = x[e], tables[e], u[e], p.mech[e], p.hyd[e]
+    xe, se, table, ue, mech, hyd = x[e], st[e], tables[e], u[e], p.mech[e], p.hyd[e]
     rows = (hyd[0], hyd[1], hyd[2])
+    if p.tolerance > 0.0:
+        error_weights(p.tolerance, p.pressure_tolerance, rows, ws.w)
     uk = np.empty(3)
     for k in range(ue.shape[0]):
         for i in range(3):
             uk[i] = ue[k, i]
-        rk4_tick(xe, table, k, uk, mech, rows, p.dt_ctrl, p.n_sub, ws)
+        physics_tick(xe, se, table, k, uk, mech, rows, p.dt_ctrl, p.n_sub, p.dt_min,
+                     p.tolerance, ws)  # fmt: skip
 
 
 @entry
-def advance_open_loop(x: np.ndarray, tables: np.ndarray, u: np.ndarray, plant: tuple) -> None:
+def advance_open_loop(
+    x: np.ndarray, st: np.ndarray, tables: np.ndarray, u: np.ndarray, plant: tuple
+) -> None:
     """Advance a batch in place over ``n = u.shape[1]`` ticks with given valve commands.
 
-    Shapes: x (N, 18); tables (N, n+1, 6); u (N, n, 3); ``plant`` a :class:`PlantParams`.
+    Shapes: x (N, 18); st (N, N_ST) the :data:`STEPPER` rows; tables (N, n+1, 6); u (N, n, 3);
+    ``plant`` a :class:`PlantParams`.
     """
     for e in range(x.shape[0]):
-        _advance_one(e, x, tables, u, plant)
+        _advance_one(e, x, st, tables, u, plant)
 
 
 @entry_parallel
 def advance_open_loop_parallel(
-    x: np.ndarray, tables: np.ndarray, u: np.ndarray, plant: tuple
+    x: np.ndarray, st: np.ndarray, tables: np.ndarray, u: np.ndarray, plant: tuple
 ) -> None:
     """:func:`advance_open_loop` with the batch spread over threads (the same numbers)."""
     for e in prange(x.shape[0]):  # prange's index is unsigned: int64 keeps one signature
-        _advance_one(np.int64(e), x, tables, u, plant)
+        _advance_one(np.int64(e), x, st, tables, u, plant)
 
 
 # --- closed loop: sensors → controller → valves, every controller tick -----------------------
@@ -381,6 +672,7 @@ class LoopState(NamedTuple):
     target: np.ndarray  # (N, 2) the global target X_T the tool error is measured from, m
     clock: np.ndarray  # (N,) controller ticks since the episode's start (whole numbers)
     fs: np.ndarray  # (N, K, ·) fault states (heave_gym.faults.FAULT_STATE and its rings)
+    st: np.ndarray  # (N, N_ST) the physics stepper's state (:data:`STEPPER`)
 
 
 class LoopParams(NamedTuple):
@@ -393,7 +685,10 @@ class LoopParams(NamedTuple):
     cp: np.ndarray  # (N, ·) controller parameters (its layout)
     fp: np.ndarray  # (N, K, N_FP) faults (heave_gym.faults.FAULT; kind 0: an empty slot)
     dt_ctrl: float  # s
-    n_sub: int  # RK4 steps per controller tick
+    n_sub: int  # :class:`StepParams`
+    dt_min: float
+    tolerance: float
+    pressure_tolerance: float
 
 
 class LoopInput(NamedTuple):
@@ -416,13 +711,15 @@ def _closed_loop_one(
     bits, res, target = bit_generator(s.rngs, e), drive.res[e], s.target[e]
     sp, cp, fp, fs = p.sp[e], p.cp[e], p.fp[e], s.fs[e]
     step = as_controller(p.ctl, e)
-    dt_ctrl, n_sub = p.dt_ctrl, p.n_sub
+    dt_ctrl, n_sub, dt_min, tol, st = p.dt_ctrl, p.n_sub, p.dt_min, p.tolerance, s.st[e]
     ws = workspace()
     lp = Loop(np.empty(N_Y), np.empty(3), np.empty(3), np.empty(N_NOISE), np.zeros(3))
     # the plant's working rows: the episode's, with the active plant faults applied
     mech, hyd = p.mech[e].copy(), p.hyd[e].copy()
     faults.apply_rows(fp, fs, p.mech[e], p.hyd[e], mech, hyd)
     rows = (hyd[0], hyd[1], hyd[2])
+    if tol > 0.0:
+        error_weights(tol, p.pressure_tolerance, rows, ws.w)
     q, qd, pa, pb, base, zk, yk, u = ws.q, ws.qd, lp.pa, lp.pb, ws.base, lp.z, lp.y, lp.u
     faulty = fp.shape[0] > 0 and fp[0, faults.FP.KIND] > 0.0  # faults fill the first slots
     u_valve = np.empty(3) if faulty else u  # without faults the valves get the commands
@@ -430,6 +727,9 @@ def _closed_loop_one(
         t = s.clock[e] * dt_ctrl
         if faulty and faults.update(fp, fs, t, 0.5 * dt_ctrl, x, X.SD):
             faults.apply_rows(fp, fs, p.mech[e], p.hyd[e], mech, hyd)
+            st[ST.FRESH] = 0.0  # the rows changed: the stored derivative is stale
+            if tol > 0.0:
+                error_weights(tol, p.pressure_tolerance, rows, ws.w)
         for i in range(3):
             q[i] = x[X.Q + i]
             qd[i] = x[X.QD + i]
@@ -446,7 +746,7 @@ def _closed_loop_one(
         step(yk, res, cp, cs, u)
         if faulty:
             faults.command(fp, fs, u, u_valve)
-        rk4_tick(x, table, k, u_valve, mech, rows, dt_ctrl, n_sub, ws)
+        physics_tick(x, st, table, k, u_valve, mech, rows, dt_ctrl, n_sub, dt_min, tol, ws)
         s.clock[e] += 1.0
         _log_tick(x, table, k, cs, target, mech, q, log)
         if not finite(x):
@@ -466,7 +766,7 @@ def advance_closed_loop(
     sensors sample the true state and the base at the tick's start
     (:func:`heave_gym.sensors.measure`), the controller computes the valve commands (the
     environment's controller step, :mod:`heave_gym.controllers`, the residual held over the
-    call), and the plant advances ``n_sub`` RK4 steps. A non-finite state stops that
+    call), and the plant advances one tick (:func:`physics_tick`). A non-finite state stops that
     environment (the rest of its log is NaN). ``state``, ``params``, ``drive``: a
     :class:`LoopState`, :class:`LoopParams` and :class:`LoopInput` (shapes there; each
     environment's noise generator must be a different one, kept alive by the caller: N_NOISE

@@ -50,8 +50,11 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
     name, or a controller of one's own by import path (``"my_pkg.module:MyController"``,
     ``"path/to/file.py:MyController"``; :mod:`heave_gym.controllers`). A controller other than
     the paper's takes the residual modes it declares (the example's: ``"valve"``). Each
-    ``step`` advances one agent period (``sim.dt_agent``, 20 ms: 20 controller ticks, 60
-    physics steps) in one compiled call.
+    ``step`` advances one agent period (``sim.dt_agent``, 20 ms: 20 controller ticks) in one
+    compiled call; within each tick the plant takes RK4 steps sized by an error estimate
+    (one a tick in normal operation, more at end-stop impacts and hard valve reversals;
+    ``env.unwrapped.step_counts`` counts them; ``sim.stepping: fixed`` forces steps of
+    ``sim.dt_phys``).
 
     ## Action Space
 
@@ -156,7 +159,11 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ## Version History
 
-    - v0: initial release; faults added without changing any episode that has none.
+    - v0: initial release; faults added without changing any episode that has none;
+      physics steps sized per tick by an error estimate (was: three fixed RK4 steps a
+      tick), which moves every episode by hundredths of a millimetre
+      (``sim.stepping: fixed`` with ``sim.dt_phys: 3.3333333333333335e-4`` gives the former
+      numbers bit for bit).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
@@ -191,6 +198,15 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
         trace = max(1, round(self.config.env.render_trace / self.dt))
         self._trace: deque[np.ndarray] = deque(maxlen=trace)
         self._renderer: Any = None
+
+    @property
+    def step_counts(self) -> dict[str, int]:
+        """The physics steps of the episode so far: ``steps`` taken, ``rejected`` (tried and
+        rejected by the error estimate) and ``cuts`` (shortened to land on an end-stop
+        contact or release); with ``sim.stepping`` fixed, dt_ctrl/dt_phys steps a tick and no
+        others. ``steps`` over the ticks (``info["time"]`` / ``sim.dt_ctrl``) is the mean
+        number of steps a tick."""
+        return {name: int(v[0]) for name, v in self.batch.step_counts().items()}
 
     @property
     def episode_seed(self) -> int:

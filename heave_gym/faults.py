@@ -269,16 +269,24 @@ def _check_magnitude(where: str, name: str, value: Any) -> float:
     return m
 
 
+def smallest_step(config: Config) -> float:
+    """The smallest physics step of ``config``'s stepping, s: ``sim.dt_min`` (adaptive),
+    ``sim.dt_phys`` (fixed)."""
+    sim = config.sim
+    return float(sim.dt_min if sim.stepping == "adaptive" else sim.dt_phys)
+
+
 def check_plant(
     faults: Sequence[Fault], mech: np.ndarray, hyd: np.ndarray, config: Config,
     where: str = "faults",
 ) -> None:  # fmt: skip
     """Each plant fault keeps one environment's plant (rows ``mech``, ``hyd``) valid: a
     released payload no heavier than the payload, and more leakage or friction still
-    explicit-stable at ``sim.dt_phys`` (every |λ| dt of
-    :func:`heave_gym.hydraulics.eigenvalue_bounds` below 2; the other kinds only slow the
-    plant down). Else ConfigError naming the fault (``where[j]``)."""
-    dt, masses = config.sim.dt_phys, config.hydraulics.check.min_reflected_mass
+    explicit-stable at the smallest step the integrator may take (every |λ| dt of
+    :func:`heave_gym.hydraulics.eigenvalue_bounds` below 2, dt = ``sim.dt_min`` with adaptive
+    stepping, ``sim.dt_phys`` with fixed; the other kinds only slow the plant down). Else
+    ConfigError naming the fault (``where[j]``)."""
+    dt, masses = smallest_step(config), config.hydraulics.check.min_reflected_mass
     for j, f in enumerate(faults):
         if f.kind == "payload" and mech[MECH.M_PAYLOAD] + f.magnitude < 0.0:
             raise ConfigError(f"{where}[{j}].magnitude: releases {-f.magnitude} kg of a "
@@ -292,7 +300,7 @@ def check_plant(
             if worst[1] * dt >= 2.0:
                 raise ConfigError(
                     f"{where}[{j}].magnitude: {f.magnitude} ({f.kind}) makes cylinder {i + 1}'s "
-                    f"{worst[0]} mode explicit-unstable at sim.dt_phys ({worst[1] * dt:.2f} >= 2)"
+                    f"{worst[0]} mode explicit-unstable at {dt:.3g} s ({worst[1] * dt:.2f} >= 2)"
                 )
 
 

@@ -23,9 +23,11 @@ Model (the right-hand sides the integrator and the stiff reference solver share)
   Stribeck term on) and one-sided spring-dampers at x = 0 and x = stroke whose damping ramps in
   over the first δ_c of penetration and which only push (no sticking force).
 
-Eigenvalue bounds (why each parameter is explicit-stable at the fixed RK4 step dt_phys; RK4's
-real-axis limit is |λ| dt ≈ 2.8, the project keeps every estimate below |λ| dt = 1.5 and the
-true eigenvalues below 2, see :func:`eigenvalue_bounds`, tested from the default parameters):
+Eigenvalue bounds (why each parameter is explicit-stable at a fixed RK4 step of 1/3 ms, the
+step ``sim.stepping: fixed`` was sized for; RK4's real-axis limit is |λ| dt ≈ 2.8, the
+project keeps every estimate below |λ| dt = 1.5 and the true eigenvalues below 2 there, see
+:func:`eigenvalue_bounds`, tested from the default parameters; the adaptive stepper sizes
+its steps by an error estimate and is bounded by them only through ``sim.dt_min``):
 
 - spool: |λ| = ω_v (ζ_v ≤ 1);
 - chamber pressure relaxation: |λ| ≤ β / min(V_A0, V_B0) · (K/√p_tr + max(G_rel, G_cav) + C_L),

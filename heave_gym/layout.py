@@ -36,7 +36,11 @@ __all__ = ["READ_IN_PYTHON", "Field", "Layout", "field", "layouts", "markdown"]
 #: parameter-file leaves (or sections) that reach no packed row, and the module that reads them
 #: (the longest matching prefix names it; ``tests/test_layout.py`` checks that it does)
 READ_IN_PYTHON: dict[str, str] = {
-    "sim.dt_phys": "plant",  # the RK4 steps per controller tick, an argument of the loop
+    "sim.dt_phys": "plant",  # the stepping (:class:`heave_gym.core.StepParams`), arguments
+    "sim.stepping": "plant",  # of the loop
+    "sim.dt_min": "plant",
+    "sim.tolerance": "plant",
+    "sim.pressure_tolerance": "plant",
     "sim.dt_ctrl": "simulation",  # the controller tick (also packed into filter poles)
     "sim.dt_agent": "simulation",  # the ticks per agent step
     "sim.episode_duration": "env",

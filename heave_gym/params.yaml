@@ -5,7 +5,11 @@
 # Floats with exponents need a dot (1.0e-4): YAML 1.1 reads 1e-4 as a string.
 
 sim:
-  dt_phys: {value: 3.3333333333333335e-4, unit: s, source: "assumed: fixed RK4 step, 3 per controller tick: |lambda| dt_phys < 1.5 for the fastest hydraulic mode (1.44, hydraulics.eigenvalue_bounds), error vs Radau 1e-4 mm (tests/test_accuracy.py)", min: 1.0e-6, max: 0.01}  # smallest step: 1000 RK4 steps per 1 ms tick
+  stepping: {value: adaptive, unit: "-", source: "assumed: RK4 steps sized per controller tick by an embedded error estimate, end-stop contacts located (docs/design.md, 'Physics steps'); fixed: every step dt_phys", choices: [adaptive, fixed]}
+  dt_phys: {value: 1.0e-3, unit: s, source: "assumed: the largest physics step (stepping fixed: every step), one controller tick: the commands change only there", min: 1.0e-6, max: 0.01}  # smallest fixed step: 1000 RK4 steps per 1 ms tick
+  dt_min: {value: 1.0e-6, unit: s, source: "assumed: the adaptive stepper's smallest step, 1000 per tick: always accepted, far below the fastest hydraulic mode's 1/|lambda| (0.2 ms, hydraulics.eigenvalue_bounds)", gt: 0.0, max: 1.0e-3}
+  tolerance: {value: 1.0e-4, unit: "1", source: "assumed: the adaptive stepper's local error allowed per step in the motion states, per 1 rad, 1 m, 1 rad/s, 1 m/s, the spool stroke and omega_v times it; a bound the pressures' tighter one leaves slack (docs/design.md, 'Physics steps')", gt: 0.0, max: 1.0e-2}
+  pressure_tolerance: {value: 30.0, unit: Pa, source: "assumed: the adaptive stepper's local error allowed per step in each chamber pressure; sets the step: tool point within 0.1 mm of Radau and of 1/24 ms steps with the cylinders hitting their stops (tests/test_accuracy.py)", gt: 0.0, max: 1.0e+5}
   dt_ctrl: {value: 1.0e-3, unit: s, source: "assumed: 1 kHz controller, as usual for servo-hydraulic motion control", gt: 0.0, max: 0.1}
   dt_agent: {value: 0.02, unit: s, source: "assumed: 50 Hz agent period (docs/design.md)", gt: 0.0, max: 1.0}
   episode_duration: {value: 60.0, unit: s, source: "assumed: long enough for many wave periods at lab scale", gt: 0.0, max: 3600.0}  # longest: 1 h (its 1 kHz error record: 29 MB per environment)
@@ -88,7 +92,7 @@ manipulator:
 
 # --- hydraulics: cylinders' areas and volumes, valves, supply, friction, end stops (issue 3) ---
 # Per-cylinder lists are [boom (joint 1), knuckle (joint 2), telescope (joint 3)]. Pressures
-# are absolute. Stability bounds against sim.dt_phys: heave_gym/hydraulics.py docstring.
+# are absolute. Stability bounds against a fixed RK4 step: heave_gym/hydraulics.py docstring.
 hydraulics:
   supply_pressure: {value: 1.0e+7, unit: Pa, source: "assumed: 100 bar lab power unit; boom holding pressure ~30-65 % of it for 0-6 kN loads", gt: 0.0}
   tank_pressure: {value: 2.0e+5, unit: Pa, source: "assumed: return line with filter back-pressure, ~1 bar above atmosphere (absolute)", gt: 0.0}
@@ -120,7 +124,7 @@ hydraulics:
   limits:
     relief_pressure: {value: 1.3e+7, unit: Pa, source: "assumed: cylinder port relief 30 % above supply", gt: 0.0}
     floor_pressure: {value: 1.0e+5, unit: Pa, source: "assumed: anti-cavitation check valves from the return line crack 1 bar below it", gt: 0.0}
-    relief_gain: {value: [2.5e-10, 2.5e-10, 2.0e-10], unit: m^3/(s Pa), source: "assumed: ~15 L/min per bar of override, limited by |lambda| dt_phys < 1.5", gt: 0.0}
+    relief_gain: {value: [2.5e-10, 2.5e-10, 2.0e-10], unit: m^3/(s Pa), source: "assumed: ~15 L/min per bar of override, limited by |lambda| dt < 1.5 at a fixed 1/3 ms step", gt: 0.0}
     cavitation_gain: {value: [2.5e-10, 2.5e-10, 2.0e-10], unit: m^3/(s Pa), source: "assumed: anti-cavitation check valve, limited like the relief gain", gt: 0.0}
     ramp_width: {value: 5.0e+4, unit: Pa, source: "assumed: 0.5 bar C1 transition of relief and anti-cavitation opening", gt: 0.0}
     guard_band: {value: 1.0e+6, unit: Pa, source: "assumed: integrator clamp 10 bar outside [floor, relief], beyond the ODE's own overshoot Q/G", gt: 0.0}
@@ -238,6 +242,6 @@ faults:
       spool_slow: {value: [0.2, 0.6], unit: "1", source: "assumed: the spool's remaining bandwidth fraction (a sticky spool, low pilot pressure)"}
       supply_drop: {value: [0.1, 0.4], unit: "1", source: "assumed: fraction of the supply margin over tank lost (a pump or accumulator fault)"}
       air_in_oil: {value: [0.3, 0.8], unit: "1", source: "assumed: fraction of the bulk modulus lost to entrained air"}
-      leakage: {value: [1.0e-12, 2.0e-11], unit: m^3/(s Pa), source: "assumed: extra internal leakage of a damaged piston seal, 10-200 times the nominal; explicit-stable at sim.dt_phys"}
-      friction: {value: [1.1, 1.5], unit: "1", source: "assumed: friction factor of a dry or scored seal; on a randomised plant (friction_scale up to 1.5) it stays explicit-stable at sim.dt_phys"}
+      leakage: {value: [1.0e-12, 2.0e-11], unit: m^3/(s Pa), source: "assumed: extra internal leakage of a damaged piston seal, 10-200 times the nominal; explicit-stable at a fixed 1/3 ms step"}
+      friction: {value: [1.1, 1.5], unit: "1", source: "assumed: friction factor of a dry or scored seal; on a randomised plant (friction_scale up to 1.5) it stays explicit-stable at a fixed 1/3 ms step"}
       payload: {value: [-10.0, 10.0], unit: kg, source: "assumed: payload picked up (> 0) or released (< 0); the randomised payload (>= 10 kg) stays >= 0"}

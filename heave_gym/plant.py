@@ -10,11 +10,11 @@ from __future__ import annotations
 import numpy as np
 
 from heave_gym import core
-from heave_gym.config import Config, steps_per
+from heave_gym.config import Config, ConfigError, steps_per
 from heave_gym.dynamics import Manipulator
-from heave_gym.hydraulics import HYD, pack_hydraulics
+from heave_gym.hydraulics import HYD, eigenvalue_bounds, pack_hydraulics
 
-__all__ = ["Plant", "holding_pressures"]
+__all__ = ["Plant", "check_fixed_step", "holding_pressures"]
 
 
 def holding_pressures(force: np.ndarray, hyd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -31,6 +31,21 @@ def holding_pressures(force: np.ndarray, hyd: np.ndarray) -> tuple[np.ndarray, n
     p_a = (force / a_a + alpha * p_t + alpha**3 * p_s) / (1.0 + alpha**3)
     p_b = p_t + alpha**2 * (p_s - p_a)
     return p_a, p_b
+
+
+def check_fixed_step(config: Config, hyd: np.ndarray) -> None:
+    """ConfigError unless fixed RK4 steps of ``sim.dt_phys`` are stable for every fast mode
+    of the hydraulics rows ``hyd`` (each |λ| dt of
+    :func:`heave_gym.hydraulics.eigenvalue_bounds` below 2; RK4's limit is 2.8)."""
+    dt, masses = float(config.sim.dt_phys), config.hydraulics.check.min_reflected_mass
+    for i in range(3):
+        mode, lam = max(eigenvalue_bounds(hyd[i], masses[i]).items(), key=lambda kv: kv[1])
+        if lam * dt >= 2.0:
+            raise ConfigError(
+                f"sim.dt_phys: {dt:.3g} s with sim.stepping fixed is unstable for cylinder "
+                f"{i + 1}'s {mode} mode (|λ| dt = {lam * dt:.2f} >= 2): use at most "
+                f"{2.0 / lam:.2e} s, or sim.stepping adaptive"
+            )
 
 
 class Plant:
@@ -52,14 +67,27 @@ class Plant:
         self.config = config
         self.manipulator = Manipulator(config)
         self.n_envs = int(n_envs)
-        self.n_sub = steps_per(config.sim.dt_ctrl, config.sim.dt_phys, "sim.dt_ctrl", "sim.dt_phys")
-        self.dt_ctrl = float(config.sim.dt_ctrl)
+        sim = config.sim
+        self.n_sub = steps_per(sim.dt_ctrl, sim.dt_phys, "sim.dt_ctrl", "sim.dt_phys")
+        self.dt_ctrl = float(sim.dt_ctrl)
+        #: the physics steps' sizing (:class:`heave_gym.core.StepParams`): adaptive to
+        #: ``sim.tolerance`` between ``sim.dt_min`` and ``sim.dt_phys``, or fixed at dt_phys
+        adaptive = sim.stepping == "adaptive"
+        self.stepping = core.StepParams(self.n_sub, float(sim.dt_min),
+                                        float(sim.tolerance) if adaptive else 0.0,
+                                        float(sim.pressure_tolerance))  # fmt: skip
         nominal_hyd = pack_hydraulics(config, self.manipulator.strokes)
+        if not adaptive:
+            check_fixed_step(config, nominal_hyd)
         self.mech = self._rows(mech, self.manipulator.mech, "mech")
         self.hyd = self._rows(hyd, nominal_hyd, "hyd")
         #: the live (N, NX) state the compiled loops advance in place (the stepping stack's
         #: one state vector); the accessors below return copies
         self.x = np.zeros((self.n_envs, core.NX))
+        #: the physics stepper's (N, N_ST) state (:data:`heave_gym.core.STEPPER`): its next
+        #: step and its counts since each environment's reset (:meth:`step_counts`)
+        self.st = np.zeros((self.n_envs, core.N_ST))
+        self.st[:, core.ST.H] = self.dt_ctrl / self.n_sub
 
     def _rows(self, given: np.ndarray | None, nominal: np.ndarray, name: str) -> np.ndarray:
         if given is None:
@@ -79,13 +107,16 @@ class Plant:
         return self.x.copy()
 
     def set_state(self, x: np.ndarray) -> None:
-        """Replace the whole state (shape (N, 18), finite)."""
+        """Replace the whole state (shape (N, 18), finite); the stepper starts afresh from it
+        (its first step ``sim.dt_phys``, as after a reset; the counts go on)."""
         x = np.asarray(x, dtype=np.float64)
         if x.shape != self.x.shape:
             raise ValueError(f"x: expected shape {self.x.shape}, got {x.shape}")
         if not np.all(np.isfinite(x)):
             raise ValueError("x: state must be finite")
         self.x[:] = x
+        self.st[:, core.ST.FRESH] = 0.0
+        self.st[:, core.ST.H] = self.dt_ctrl / self.n_sub
 
     def rest_state(self, q: np.ndarray, env: int = 0) -> np.ndarray:
         """State row at rest at joint positions ``q`` on a level base: spools closed and the
@@ -104,12 +135,21 @@ class Plant:
         """Put environment ``env`` (all when None) at rest at ``q``."""
         for e in range(self.n_envs) if env is None else (env,):
             self.x[e] = self.rest_state(q, e)
+            self.st[e] = 0.0
+            self.st[e, core.ST.H] = self.dt_ctrl / self.n_sub
+
+    def step_counts(self) -> np.ndarray:
+        """(N, 3) physics steps taken, steps rejected by the error estimate and steps cut to
+        land on an end-stop contact, each since the environment's reset (fixed stepping:
+        ``n_sub`` steps a tick, no rejections, no cuts)."""
+        st = core.ST
+        return self.st[:, [st.STEPS, st.REJECTED, st.EVENTS]].copy()
 
     # --- stepping --------------------------------------------------------------------------
 
     def params(self) -> core.PlantParams:
         """The plant's rows and rates, the open-loop kernels' bundle."""
-        return core.PlantParams(self.mech, self.hyd, self.dt_ctrl, self.n_sub)
+        return core.PlantParams(self.mech, self.hyd, self.dt_ctrl, *self.stepping)
 
     def advance(self, tables: np.ndarray, u: np.ndarray) -> None:
         """Advance every environment over ``n`` controller ticks with valve commands held per
@@ -122,7 +162,7 @@ class Plant:
         kernel = core.advance_open_loop_parallel if self.n_envs > 1 else core.advance_open_loop
         tables = np.ascontiguousarray(tables, dtype=np.float64)  # one compiled layout only
         u = np.ascontiguousarray(u, dtype=np.float64)
-        kernel(self.x, tables, u, tuple(self.params()))
+        kernel(self.x, self.st, tables, u, tuple(self.params()))
 
     # --- named readouts (copies) -----------------------------------------------------------
 

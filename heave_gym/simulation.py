@@ -108,9 +108,9 @@ class Simulation:
         """The closed loop's bundles: built again only when the fault slots grow."""
         p = self.plant
         self.loop = core.LoopState(p.x, self.ss, self.cs, self.y, self._rng_pointers,
-                                   self.target, self.clock, self.fs)  # fmt: skip
+                                   self.target, self.clock, self.fs, p.st)  # fmt: skip
         self.params = core.LoopParams(p.mech, p.hyd, self.sp, self._ctl, self.cp, self.fp,
-                                      self.dt_ctrl, p.n_sub)  # fmt: skip
+                                      self.dt_ctrl, *p.stepping)  # fmt: skip
         self._loop_args, self._param_args = tuple(self.loop), tuple(self.params)
 
     def _fit_faults(self, slots: int, ring: int) -> None:

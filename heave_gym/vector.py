@@ -85,6 +85,12 @@ class HeaveCompVectorEnv(gym.vector.VectorEnv):
         self.rngs = [seeding.np_random()[0] for _ in range(self.num_envs)]
         self._autoreset = np.zeros(self.num_envs, bool)
 
+    @property
+    def step_counts(self) -> dict[str, np.ndarray]:
+        """Each environment's physics steps since its episode began, (N,) int arrays:
+        ``steps``, ``rejected``, ``cuts`` (:attr:`heave_gym.env.HeaveCompEnv.step_counts`)."""
+        return self.batch.step_counts()
+
     def reset(
         self,
         *,

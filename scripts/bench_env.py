@@ -1,21 +1,25 @@
 """Speed of HeaveComp-v0 beside Gymnasium's Reacher-v5 (MuJoCo), measured in one process.
 
     python scripts/bench_env.py [--steps N] [--repeats R] [--controller SPEC]
-                                [--against OTHER_CHECKOUT]
+                                [--reacher-n 2,4,8,16] [--against OTHER_CHECKOUT]
 
 Prints steps per second and real-time factor (simulated s per wall s) of
 ``gym.make("HeaveComp-v0")`` stepped with zero action, of the vectorized env
 (``gym.make_vec(..., vectorization_mode="vector_entry_point")``) at N = 16 and 64 (aggregate
 over the batch; N = 64 also on one numba thread, the control), and of
-``gym.make("Reacher-v5")`` with zero action as the reference, then the ratios the project's
-goals are stated in: of the medians over repeats, and the median of the per-repeat ratios (the
-repeats interleave the candidates, so each pair is timed within about 0.1 s and machine load
-hits both alike). The control's ratio, two threads over one, is what the second core gave
-during the run. ``--controller SPEC`` (a name or import path, :mod:`heave_gym.controllers`)
-adds the single env and the N = 64 batch with that controller, interleaved with the others,
-and the cost of a step with it over one with the paper's controller. Each timing is about
-``--steps`` env-steps. Needs the ``bench`` extra
-(``pip install -e ".[bench]"``) for MuJoCo; without it the Reacher rows are skipped.
+``gym.make("Reacher-v5")`` with zero action as the reference, alone and through Gymnasium's
+own vectorization (``gym.make_vec``, sync and async, N = 2, 4, 8, 16: ``--reacher-n``),
+then the ratios the project's goals are stated in: of the medians over repeats, and the
+median of the per-repeat ratios (the repeats interleave the candidates, so each pair is timed
+within about 0.1 s and machine load hits both alike). Then the physics steps the adaptive
+stepper took per controller tick in the single env and the N = 64 batch (steps, rejected
+tries and cuts at end-stop contacts: ``env.unwrapped.step_counts``). The control's ratio,
+two threads over one, is what the second core gave during the run. ``--controller SPEC``
+(a name or import path, :mod:`heave_gym.controllers`) adds the single env and the N = 64
+batch with that controller, interleaved with the others, and the cost of a step with it over
+one with the paper's controller. Each timing is about ``--steps`` env-steps. Needs the
+``bench`` extra (``pip install -e ".[bench]"``) for MuJoCo; without it the Reacher rows are
+skipped.
 
 ``--against OTHER_CHECKOUT`` compares two versions of heave-gym instead (a refactor must not
 slow the env down): the HeaveComp-v0 rows run in two worker processes, one importing this
@@ -27,6 +31,7 @@ medians and paired per repeat.
 from __future__ import annotations
 
 import argparse
+import itertools
 import os
 import subprocess
 import sys
@@ -41,6 +46,8 @@ import numpy as np
 import heave_gym  # noqa: F401  (registers HeaveComp-v0)
 
 SINGLE = "HeaveComp-v0 (gym.make)"
+REACHER = "Reacher-v5 (MuJoCo)"
+VECTOR = "HeaveComp-v0 vector, N = 64"
 
 
 def stepper(env: gym.Env | gym.vector.VectorEnv, threads: int) -> Callable[[int], None]:
@@ -63,7 +70,7 @@ def stepper(env: gym.Env | gym.vector.VectorEnv, threads: int) -> Callable[[int]
 Candidate = tuple[gym.Env | gym.vector.VectorEnv, int, float, int]
 
 
-def candidates(controller: str | None) -> dict[str, Candidate]:
+def candidates(controller: str | None, reacher_n: tuple[int, ...]) -> dict[str, Candidate]:
     """name → (env, envs per step, agent period, numba threads). The N = 64 batch on one
     thread is the control: its paired ratio to two threads is what the machine's second core
     gave during the run. ``controller``: two more rows with it."""
@@ -83,7 +90,10 @@ def candidates(controller: str | None) -> dict[str, Candidate]:
         out[f"HeaveComp-v0 vector, N = 64, {controller}"] = (vec, 64, vec.unwrapped.dt, cores)
     try:
         reacher = gym.make("Reacher-v5")
-        out["Reacher-v5 (MuJoCo)"] = (reacher, 1, reacher.unwrapped.dt, cores)
+        out[REACHER] = (reacher, 1, reacher.unwrapped.dt, cores)
+        for mode, n in itertools.product(("sync", "async"), reacher_n):
+            vec = gym.make_vec("Reacher-v5", num_envs=n, vectorization_mode=mode)
+            out[f"Reacher-v5 {mode}, N = {n}"] = (vec, n, reacher.unwrapped.dt, cores)
     except (gym.error.DependencyNotInstalled, ImportError) as exc:
         print(f"Reacher-v5 skipped: {exc}")
     for env, *_ in out.values():
@@ -154,19 +164,28 @@ def compare(other: Path, steps: int, repeats: int) -> None:
         proc.wait()
 
 
+def _sizes(text: str) -> tuple[int, ...]:
+    sizes = tuple(int(n) for n in text.split(",") if n.strip())
+    if any(n < 1 for n in sizes):
+        raise argparse.ArgumentTypeError(f"batch sizes must be positive, got {text!r}")
+    return sizes
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=1000, help="env-steps per timing (about)")
     parser.add_argument("--repeats", type=int, default=15, help="interleaved repeats")
     parser.add_argument("--against", type=Path, help="another checkout of heave-gym to compare")
     parser.add_argument("--controller", help="also time the env with this controller")
+    parser.add_argument("--reacher-n", default="2,4,8,16", type=_sizes,
+                        help="batch sizes of the vectorized Reacher-v5 rows (comma-separated)")
     args = parser.parse_args()
     print(f"{os.cpu_count()} CPUs, numba {numba.__version__} with {numba.get_num_threads()} "
           f"threads, load {os.getloadavg()[0]:.2f}")  # fmt: skip
     if args.against is not None:
         compare(args.against, args.steps, args.repeats)
         return
-    envs = candidates(args.controller)
+    envs = candidates(args.controller, args.reacher_n)
     runs = {name: stepper(env, threads) for name, (env, _, _, threads) in envs.items()}
     steps = {name: max(20, round(args.steps / n)) for name, (_, n, *_) in envs.items()}
     for run in runs.values():
@@ -184,28 +203,57 @@ def main() -> None:
         per_step = float(np.median(times[name]))
         rtf[name] = n * dt / per_step
         print(f"{name:{width}s} {1e6 * per_step:9.1f} {n / per_step:12.0f} {rtf[name]:9.1f}")
-    print("\nratios of real-time factors (goals: single >= 0.5 x Reacher-v5; vector N = 64 >= "
-          "1.7 x single):\nof the medians, and the median of each repeat's ratio (paired: both "
-          "timed within about 0.1 s)")  # fmt: skip
-    pairs = [(SINGLE, "Reacher-v5 (MuJoCo)", "single / Reacher-v5")]
+    print_ratios(envs, times, rtf, args.controller)
+    print_step_counts(envs)
+    for env, *_ in envs.values():
+        env.close()
+
+
+def print_ratios(
+    envs: dict[str, Candidate], times: dict[str, list[float]], rtf: dict[str, float],
+    controller: str | None,
+) -> None:  # fmt: skip
+    """The ratios the goals are stated in, of the medians and paired per repeat."""
+    print("\nratios of real-time factors (goals: single >= 1.0 x Reacher-v5, stretch 1.5; "
+          "vector N = 64 >= 2 x the best vectorized Reacher-v5 in env-steps/s):\nof the "
+          "medians, and the median of each repeat's ratio (paired: both timed within about "
+          "0.1 s)")  # fmt: skip
+    pairs = [(SINGLE, REACHER, "single / Reacher-v5")]
+    vectorized = [name for name in rtf if name.startswith("Reacher-v5 ") and name != REACHER]
+    if vectorized:
+        best = max(vectorized, key=rtf.get)  # the same dt: RTF ranks as env-steps/s
+        pairs.append((VECTOR, best, f"N = 64 / {best.removeprefix('Reacher-v5 ')}"))
     for n in (16, 64):
         pairs.append((f"HeaveComp-v0 vector, N = {n}", SINGLE, f"vector N = {n:2d} / single"))
-    control = "HeaveComp-v0 vector, N = 64"
+    control = VECTOR
     pairs.append((control, f"{control}, 1 thread", "N = 64: 2 / 1 threads"))
-    if args.controller:  # the step cost with the controller over the paper's: RTF classical / it
-        pairs.append((SINGLE, f"{SINGLE}, {args.controller}", "step cost, single"))
-        pairs.append((control, f"{control}, {args.controller}", "step cost, N = 64"))
+    if controller:  # the step cost with the controller over the paper's: RTF classical / it
+        pairs.append((SINGLE, f"{SINGLE}, {controller}", "step cost, single"))
+        pairs.append((control, f"{control}, {controller}", "step cost, N = 64"))
     for a, b, label in pairs:
         if a in rtf and b in rtf:
             paired = [(envs[a][1] * envs[a][2] / ta) / (envs[b][1] * envs[b][2] / tb)
                       for ta, tb in zip(times[a], times[b], strict=True)]  # fmt: skip
             print(f"  {label:24s} {rtf[a] / rtf[b]:5.2f}   paired {np.median(paired):5.2f}")
-    if args.controller:
-        print(f"(step cost: time per step with {args.controller} / with classical)")
+    if controller:
+        print(f"(step cost: time per step with {controller} / with classical)")
     print("(the last: what the second core gave during the run; vector N = 64 / single is that"
           " times the batch's own gain on one thread)")  # fmt: skip
-    for env, *_ in envs.values():
-        env.close()
+    print("(N = 64 / the best vectorized Reacher-v5: env-steps/s over env-steps/s)")
+
+
+def print_step_counts(envs: dict[str, Candidate]) -> None:
+    """The adaptive stepper's physics steps per controller tick over everything timed."""
+    print("\nphysics steps per controller tick (since each episode's reset):")
+    for name in (SINGLE, VECTOR):
+        if name not in envs:
+            continue
+        env = envs[name][0].unwrapped
+        counts = env.step_counts
+        ticks = np.asarray(env.batch.sim.clock, dtype=float).sum()
+        steps, rejected, cuts = (float(np.sum(counts[k])) for k in ("steps", "rejected", "cuts"))
+        print(f"  {name:32s} {steps / ticks:6.3f} steps, {rejected / ticks:6.3f} rejected, "
+              f"{cuts / ticks:6.3f} cut at a stop")  # fmt: skip
 
 
 if __name__ == "__main__":

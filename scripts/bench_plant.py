@@ -328,11 +328,14 @@ def report_ivp(
     if ref is None:
         raise RuntimeError("the Radau reference failed")
     rk4_s = median_time(lambda: rk4_states(plant, case), repeats)
+    before = plant.step_counts()[0]
     target = errors(plant, rk4_states(plant, case), ref)
+    steps, rejected, cuts = (plant.step_counts()[0] - before) / case.u.shape[0]
     print(f"\naccuracy-matched, {window:g} s window, commands ±{U_SMALL} stepping every "
           f"{SWITCH_PERIOD:g} s, compared every {COMPARE_TICKS} ticks")  # fmt: skip
     print(f"  reference: Radau, rtol {REFERENCE_RTOL:g} ({ref_s:.1f} s)")
-    print(f"  RK4 core, dt_phys {cfg.sim.dt_phys:g} s: tool error {1e3 * target[0]:.2e} mm, "
+    print(f"  RK4 core, {cfg.sim.stepping} stepping ({steps:.2f} steps, {rejected:.2f} rejected "
+          f"and {cuts:.2f} cut a tick): tool error {1e3 * target[0]:.2e} mm, "
           f"pressure error {target[1]:.3g} Pa; {1e3 * rk4_s:.2f} ms, "
           f"RTF {window / rk4_s:.0f}")  # fmt: skip
     print(f"  {'method':8s} {'rtol':>7s} {'wall s':>8s} {'tool mm':>10s} {'p Pa':>9s} "
@@ -360,7 +363,8 @@ def main(argv: list[str]) -> None:
     load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
     threads = numba.get_num_threads()
     print(f"numba {numba.__version__}, {threads} threads, {os.cpu_count()} CPUs, load {load}")
-    print(f"dt_phys {cfg.sim.dt_phys:g} s, dt_ctrl {cfg.sim.dt_ctrl:g} s; moderate sea, seed 0")
+    print(f"{cfg.sim.stepping} stepping (largest step {cfg.sim.dt_phys:g} s), dt_ctrl "
+          f"{cfg.sim.dt_ctrl:g} s; moderate sea, seed 0")  # fmt: skip
     report_first_calls(cfg, make_case(plant, series, cfg.waves.ramp_time, 0.1), args.cold)
     report_rtf(cfg, series, plant, (single_s, batch_s), repeats)
     report_closed_loop(cfg, (single_s, batch_s), repeats)

@@ -1,17 +1,22 @@
-"""The compiled fixed-step integrator against a tight-tolerance stiff reference (docs/design.md,
-"The plant"): scipy's Radau on the same right-hand side :func:`heave_gym.core.rhs`, with the
-base motion evaluated exactly from the motion object at every t and restarted at every valve
-command switch, against :meth:`Plant.advance`, which runs classical RK4 at ``sim.dt_phys`` on
-tick tables with quintic Hermite interpolation inside each tick."""
+"""The compiled integrator against independent references (docs/design.md, "Physics steps").
+
+Radau: scipy's stiff solver at rtol 1e-9 on the same right-hand side
+:func:`heave_gym.core.rhs`, with the base motion evaluated exactly from the motion object at
+every t and restarted at every valve command switch, against :meth:`Plant.advance`, which runs
+RK4 steps (adaptive by default, fixed with ``sim.stepping: fixed``) on tick tables with
+quintic Hermite interpolation inside each tick. Fine fixed steps: the closed loop in every
+residual mode against the same episode at 1/24 ms."""
 
 import itertools
 from collections.abc import Callable
 from typing import NamedTuple
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+import heave_gym  # noqa: F401  (registers HeaveComp-v0)
 from heave_gym import core, load_config
 from heave_gym.config import Config
 from heave_gym.core import X
@@ -116,7 +121,7 @@ def scenario(
 def test_rk4_core_matches_a_stiff_reference_on_the_moderate_sea():
     """5 s of moderate sea after the ramp-in, valves stepping open (±0.3) and shut on all three
     joints: at every 10 ms the tool point is within 0.1 mm of the reference and every chamber
-    pressure within 0.5 % of supply pressure, at the default dt_phys."""
+    pressure within 0.5 % of supply pressure, with the default (adaptive) stepping."""
     cfg = load_config()
     sc = scenario(cfg, 5.0, stepping_commands)
     ref = reference_states(sc.plant, sc.motion, sc.x0, sc.t0, sc.u)
@@ -135,18 +140,107 @@ def test_rk4_core_matches_a_stiff_reference_on_the_moderate_sea():
     assert p_err < 5e-3 * p_supply, f"pressure off by {p_err / p_supply:.3%} of supply"
 
 
-def test_rk4_error_shrinks_at_fourth_order():
-    """Halving dt_phys divides the error against the reference by about 2⁴ = 16 (0.5 s, valves
-    held open from rest, so the spool never crosses the valve's switching point s = 0)."""
+FIXED = {"sim.stepping": "fixed", "sim.dt_phys": 1.0 / 3000.0}  # three RK4 steps a tick
 
-    def held_open(n: int, dt_ctrl: float) -> np.ndarray:
-        return np.tile([U_OPEN, -U_OPEN, U_OPEN], (n, 1))
 
-    cfg = load_config()
+def held_open(n: int, dt_ctrl: float) -> np.ndarray:
+    """Valves held open from rest: the spools never cross the valve's switching point s = 0."""
+    return np.tile([U_OPEN, -U_OPEN, U_OPEN], (n, 1))
+
+
+def test_fixed_rk4_error_shrinks_at_fourth_order():
+    """Halving the fixed step divides the error against the reference by about 2⁴ = 16
+    (0.5 s, valves held open from rest)."""
+    cfg = load_config(overrides=FIXED)
     sc = scenario(cfg, 0.5, held_open)
     ref = reference_states(sc.plant, sc.motion, sc.x0, sc.t0, sc.u)
-    coarse = compiled_states(sc.plant, sc.x0, sc.table, sc.u)  # the default dt_phys
-    fine_plant = Plant(load_config(overrides={"sim.dt_phys": 0.5 * cfg.sim.dt_phys}))
+    coarse = compiled_states(sc.plant, sc.x0, sc.table, sc.u)
+    fine_plant = Plant(load_config(overrides={**FIXED, "sim.dt_phys": 0.5 * cfg.sim.dt_phys}))
     fine = compiled_states(fine_plant, sc.x0, sc.table, sc.u)
     ratios = np.divide(errors(sc.plant, coarse, ref), errors(sc.plant, fine, ref))
     assert np.all((ratios > 8.0) & (ratios < 32.0)), f"error ratios (tool, pressure): {ratios}"
+
+
+def test_adaptive_error_follows_the_tolerance():
+    """Tightening both tolerances 16-fold shrinks the adaptive stepper's error against the
+    reference (the estimate is of a third-order solution: steps ∝ tol^(1/4), RK4's error ∝
+    h⁴ ∝ tol) several-fold, and takes more steps; the default takes at most about one step a
+    tick here (0.5 s, valves held open from rest)."""
+    cfg = load_config()
+    sc = scenario(cfg, 0.5, held_open)
+    ref = reference_states(sc.plant, sc.motion, sc.x0, sc.t0, sc.u)
+    loose = compiled_states(sc.plant, sc.x0, sc.table, sc.u)
+    tight_plant = Plant(load_config(overrides={
+        "sim.tolerance": cfg.sim.tolerance / 16.0,
+        "sim.pressure_tolerance": cfg.sim.pressure_tolerance / 16.0}))  # fmt: skip
+    tight = compiled_states(tight_plant, sc.x0, sc.table, sc.u)
+    ratios = np.divide(errors(sc.plant, loose, ref), errors(sc.plant, tight, ref))
+    assert np.all(ratios > 3.0), f"error ratios (tool, pressure): {ratios}"
+    steps, tight_steps = sc.plant.step_counts()[0, 0], tight_plant.step_counts()[0, 0]
+    assert tight_steps > 1.2 * steps, (steps, tight_steps)  # at most one step a tick at least
+
+
+def slammed(n: int, dt_ctrl: float) -> np.ndarray:
+    """Pure valve control at full opening (±1) reversing every 0.7-1.1 s: the pistons run into
+    their end stops and stay there, pushing, until the valves reverse."""
+    per = np.round(np.array([0.9, 1.1, 0.7]) / dt_ctrl).astype(int)
+    k = np.arange(n)[:, None]
+    return np.where((k // per) % 2 == 0, 1.0, -1.0) * np.array([1.0, -1.0, 1.0])
+
+
+@pytest.mark.slow
+def test_adaptive_steps_match_a_stiff_reference_through_end_stop_impacts():
+    """3 s of the moderate sea with the valves slammed (pure mode at its extremes): pistons hit
+    both stops of cylinders 2 and 3 and press on them with the pressures at supply and tank.
+    The tool point stays within 0.1 mm of Radau and every pressure within 0.5 % of supply,
+    and the stepper located the contacts (steps cut to land on them)."""
+    cfg = load_config()
+    sc = scenario(cfg, 3.0, slammed)
+    ref = reference_states(sc.plant, sc.motion, sc.x0, sc.t0, sc.u)
+    fast = compiled_states(sc.plant, sc.x0, sc.table, sc.u)
+    man = sc.plant.manipulator
+    piston = np.array([man.cylinder_lengths(q) for q in ref[:, X.Q : X.Q + 3]])
+    piston -= man.closed_lengths
+    for i in (1, 2):  # the scenario is what it claims: both stops of both cylinders, pressed
+        assert piston[:, i].min() < -2e-4 and piston[:, i].max() > man.strokes[i] + 2e-4, i
+    cuts = sc.plant.step_counts()[0, 2]
+    assert cuts >= 8, f"{cuts} contacts located"
+    tool_err, p_err = errors(sc.plant, fast, ref)
+    p_supply = cfg.hydraulics.supply_pressure
+    assert tool_err < 1e-4, f"tool point off by {tool_err * 1e3:.3g} mm"
+    assert p_err < 5e-3 * p_supply, f"pressure off by {p_err / p_supply:.3%} of supply"
+
+
+#: the residual modes of the closed loop; pure: the valves are the action (slammed, bang-bang)
+MODES = {"valve": {}, "joint_velocity": {"residual_mode": "joint_velocity"},
+         "pure": {"classical": False}}  # fmt: skip
+
+
+def bang_bang_episode(mode: str, seed: int, **overrides: object) -> tuple[np.ndarray, dict]:
+    """5 s of the rough sea on a randomised plant, a random ±1 action each agent step: the
+    true tool-point errors (n, 2) and the step counts."""
+    env = gym.make("HeaveComp-v0", sea_state="rough", randomize=True, **MODES[mode],
+                   **{k.replace(".", "__"): v for k, v in overrides.items()})  # fmt: skip
+    env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    errs = []
+    for _ in range(round(5.0 / env.unwrapped.dt)):
+        action = np.sign(rng.standard_normal(env.action_space.shape)).astype(np.float32)
+        _, _, terminated, truncated, info = env.step(action)
+        assert not (terminated or truncated)
+        errs.append(info["tool_error"])
+    return np.array(errs), env.unwrapped.step_counts
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", list(MODES))
+def test_closed_loop_matches_fine_fixed_steps_in_every_mode(mode: str):
+    """The default stepping against fixed RK4 steps of 1/24 ms on the same episode (waves,
+    noise, plant draw and actions): the tool point within 0.1 mm at every agent step, in each
+    residual mode, the pure one with its valves slammed into the end stops included."""
+    for seed in (3, 4):
+        ref, _ = bang_bang_episode(mode, seed, **{"sim.stepping": "fixed",
+                                                  "sim.dt_phys": 1.0 / 24000.0})  # fmt: skip
+        got, counts = bang_bang_episode(mode, seed)
+        worst = np.linalg.norm(got - ref, axis=1).max()
+        assert worst < 1e-4, f"{mode}, seed {seed}: {worst * 1e3:.3f} mm ({counts})"

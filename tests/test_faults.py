@@ -337,8 +337,8 @@ def test_random_schedules_are_seeded_documented_and_leave_the_rest_alone() -> No
     ({"kind": "mru_zero", "onset": "soon"}, r"\[0\]\.onset: expected a number"),
     ({"kind": "mru_latency", "magnitude": 2.5}, r"\[0\]\.magnitude: kind mru_latency takes a"),
     ({"kind": "valve_gain_loss", "target": 1, "magnitude": 1.5}, r"\[0\]\.magnitude: 1.5 out of"),
-    ({"kind": "leakage", "target": 2, "magnitude": 1e-9}, r"\[0\]\.magnitude: 1e-09 \(leakage\)"
-     r" makes cylinder 2's chamber mode explicit-unstable"),
+    ({"kind": "leakage", "target": 2, "magnitude": 1e-6}, r"\[0\]\.magnitude: 1e-06 \(leakage\)"
+     r" makes cylinder 2's chamber mode explicit-unstable at 1e-06 s"),
     ({"kind": "mru_zero", "when": 3}, r"\[0\]: unknown fields \['when'\]"),
 ])  # fmt: skip
 def test_a_bad_fault_names_its_field_and_changes_nothing(spec, message) -> None:

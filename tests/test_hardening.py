@@ -133,9 +133,11 @@ def test_a_refused_reset_changes_nothing(options, message) -> None:
 
 
 def test_rewards_stay_finite_in_float32_up_to_a_divergence() -> None:
-    """A configuration inside the bounds that diverges (one RK4 step per 10 ms tick) ends
-    through the documented failure; no step before it returns a huge reward."""
-    env = gym.make("HeaveComp-v0", sim__dt_ctrl=0.01, sim__dt_phys=0.01)
+    """A configuration inside the bounds that diverges (stiffer oil, and the adaptive steps
+    kept at 1 ms or longer in 10 ms ticks) ends through the documented failure; no step
+    before it returns a huge reward."""
+    env = gym.make("HeaveComp-v0", sim__dt_ctrl=0.01, sim__dt_phys=0.01, sim__dt_min=1e-3,
+                   hydraulics__bulk_modulus=1e11)  # fmt: skip
     env.reset(seed=0)
     for _ in range(200):
         obs, reward, terminated, _, info = env.step(np.ones(3))
@@ -352,12 +354,13 @@ def test_policy_kwargs_are_parsed_never_run(tmp_path) -> None:
 
 
 def test_an_episode_that_fails_numerically_is_reported_not_raised() -> None:
-    """Oil a thousand times stiffer makes the fixed RK4 step unstable: the evaluation (the
-    benchmark's path) records NaN metrics for those episodes instead of stopping, and a
-    healthy episode of another batch is untouched by them."""
+    """Oil a thousand times stiffer makes 1 ms RK4 steps unstable (the adaptive steps held
+    at 1 ms by ``sim.dt_min``): the evaluation (the benchmark's path) records NaN metrics for
+    those episodes instead of stopping, and a healthy episode of another batch is untouched
+    by them."""
     from heave_gym.evaluation import Episode, evaluate
 
-    stiff = load_config(overrides={"hydraulics.bulk_modulus": 1.0e12})
+    stiff = load_config(overrides={"hydraulics.bulk_modulus": 1.0e12, "sim.dt_min": 1.0e-3})
     episodes = [Episode("moderate", 0), Episode("moderate", 1)]
     failed = evaluate(stiff, episodes, duration=6.0, keep_trace=True)
     assert all(math.isnan(r.metrics["rms_e"]) for r in failed)

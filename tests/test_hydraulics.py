@@ -11,7 +11,7 @@ from heave_gym import hydraulics as hy
 
 STROKES = (0.35, 0.15, 0.22)
 CFG = load_config()
-DT = CFG.sim.dt_phys
+DT = 1.0 / 3000.0  # the fixed RK4 step these parameters were sized for (params.yaml)
 NO_LOSSES = {
     "hydraulics.cylinder.leakage_coefficient": [0.0, 0.0, 0.0],
     "hydraulics.friction.coulomb": [0.0, 0.0, 0.0],

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from heave_gym import load_config
-from heave_gym.core import X
+from heave_gym.config import ConfigError
+from heave_gym.core import ST, X
 from heave_gym.dynamics import kinetic_energy_kernel, potential_energy_kernel
 from heave_gym.hydraulics import HYD
 from heave_gym.plant import Plant
@@ -68,7 +69,7 @@ def total_energy(plant: Plant, x: np.ndarray, ref: np.ndarray) -> float:
 
 def _energy_drift(dt_phys: float) -> tuple[float, float, float]:
     """Largest |ΔE| over 10 s of free swinging, the injected energy, and the joint swing."""
-    cfg = load_config(overrides={**LOSSLESS, "sim.dt_phys": dt_phys})
+    cfg = load_config(overrides={**LOSSLESS, "sim.stepping": "fixed", "sim.dt_phys": dt_phys})
     plant = Plant(cfg)
     x0 = plant.rest_state(Q_MID)
     x0[X.QD : X.QD + 3] = [0.02, -0.03, 0.01]
@@ -91,6 +92,48 @@ def test_energy_conserved_with_valves_closed_and_no_friction():
     assert drift < 1e-6 * injected
     coarse, _, _ = _energy_drift(2.0e-4)
     assert coarse > 100 * drift
+
+
+def test_adaptive_steps_do_not_depend_on_how_the_ticks_are_called():
+    """The adaptive stepper carries its next step and its end derivative from call to call:
+    1000 ticks in calls of 1, 7 and 100 ticks give the same states bit for bit."""
+    cfg, n = load_config(), 700
+    base = heave_table(np.arange(n + 1) * cfg.sim.dt_ctrl, *np.zeros((3, n + 1)))
+    runs = []
+    for per_call in (1, 7, 100):
+        plant = Plant(cfg)
+        plant.reset(Q_MID)
+        rollout(plant, base, _commands(n) * 5.0, ticks_per_call=per_call)
+        runs.append(plant.state[0])
+    assert np.array_equal(runs[0], runs[1]) and np.array_equal(runs[0], runs[2])
+
+
+def test_a_state_written_between_calls_is_not_stepped_with_the_old_derivative():
+    """The stored end derivative serves only the state it was evaluated at: a plant whose
+    state is overwritten in place (bypassing set_state) steps exactly as a fresh plant."""
+    cfg, n = load_config(), 40
+    base, cmds = np.zeros((n + 1, 6)), _commands(n) * 5.0
+    used = Plant(cfg)
+    used.reset(Q_MID)
+    rollout(used, base, cmds)
+    fresh = Plant(cfg)
+    fresh.reset(Q_MID + np.array([0.05, -0.05, 0.02]))
+    used.x[:] = fresh.x  # in place: the stepper's state still says "fresh"
+    used.st[:, ST.H] = fresh.st[:, ST.H]  # the same first step
+    assert np.array_equal(rollout(used, base, cmds), rollout(fresh, base, cmds))
+
+
+def test_fixed_stepping_takes_dt_phys_steps_and_refuses_an_unstable_one():
+    """``sim.stepping: fixed`` takes dt_ctrl/dt_phys steps a tick, none rejected or cut; a
+    fixed step beyond the fastest mode's stability limit is refused, naming the key."""
+    cfg = load_config(overrides={"sim.stepping": "fixed", "sim.dt_phys": 2.5e-4})
+    plant = Plant(cfg)
+    plant.reset(Q_MID)
+    rollout(plant, np.zeros((51, 6)), _commands(50))
+    assert plant.step_counts().tolist() == [[200.0, 0.0, 0.0]]
+    with pytest.raises(ConfigError, match=r"sim.dt_phys: 0.001 s with sim.stepping fixed is "
+                                          r"unstable .* use at most"):  # fmt: skip
+        Plant(load_config(overrides={"sim.stepping": "fixed"}))
 
 
 def _commands(n: int) -> np.ndarray:

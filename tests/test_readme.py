@@ -42,7 +42,7 @@ SMALL = {
     "python scripts/tune_controller.py": "--seeds 1 --duration 6",
     "python scripts/heave_response.py": "--latency 0",
     "python scripts/bench_plant.py": "--quick",
-    "python scripts/bench_env.py": "--steps 40 --repeats 1",
+    "python scripts/bench_env.py": "--steps 40 --repeats 1 --reacher-n 2",
     "heave-gym faults": "--kinds mru_zero --seeds 1 --duration 8 --onset 6 --fault-duration 1",
     "heave-gym faults --kinds": "--seeds 1 --duration 8 --onset 6 --fault-duration 1",
     "heave-gym sweep agents/campaigns/residual.yaml --list": "",
