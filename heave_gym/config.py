@@ -363,7 +363,11 @@ def steps_per(outer: float, inner: float, outer_key: str, inner_key: str) -> int
 
 def check_rates(config: Config) -> None:
     """The controller period is a multiple of the physics step, the agent period of the
-    controller period (dm_control's explicit rates)."""
+    controller period (dm_control's explicit rates), and the smallest adaptive step no longer
+    than the largest."""
     sim = config.sim
     steps_per(sim.dt_ctrl, sim.dt_phys, "sim.dt_ctrl", "sim.dt_phys")
     steps_per(sim.dt_agent, sim.dt_ctrl, "sim.dt_agent", "sim.dt_ctrl")
+    if sim.dt_min > sim.dt_phys:
+        raise ConfigError(f"sim.dt_min = {sim.dt_min!r} s must not exceed sim.dt_phys = "
+                          f"{sim.dt_phys!r} s (the adaptive steps lie between them)")  # fmt: skip

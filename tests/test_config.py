@@ -70,6 +70,8 @@ def test_user_file_partial_plain_and_leaf_forms(tmp_path):
         ({"sim": 3}, "sim: expected a mapping"),
         ({"sim.dt_ctrl": 1.1e-3}, "sim.dt_ctrl = 0.0011 s must be an integer multiple"),
         ({"sim.dt_agent": 0.0205}, "sim.dt_agent = 0.0205 s must be an integer multiple"),
+        ({"sim.dt_phys": 1e-4, "sim.dt_min": 5e-4}, "sim.dt_min = 0.0005 s must not exceed"),
+        ({"sim.stepping": "rk4"}, "sim.stepping"),
     ],
 )
 def test_bad_overrides_name_the_key(override, needle):

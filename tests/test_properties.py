@@ -97,27 +97,33 @@ def _runs_or_fails_cleanly(config: heave_gym.Config) -> None:
             break
 
 
+def _numeric(key: str) -> bool:
+    """A leaf of plain numbers (faults.schedule, a list of mappings: tests/test_faults.py)."""
+    if "entries" in META[key]:
+        return False
+    default = META[key]["value"]
+    first = default[0] if isinstance(default, tuple) else default
+    return not isinstance(first, bool | str)
+
+
 @pytest.mark.slow
-def test_every_numeric_leaf_at_its_extremes_runs_or_is_refused():
+@pytest.mark.parametrize("key", [k for k in LEAVES if _numeric(k)])
+def test_every_numeric_leaf_at_its_extremes_runs_or_is_refused(key: str):
     """Each numeric leaf alone at zero, tiny, negative and huge values (all entries of a
     list alike): refused by the schema (a ConfigError naming it), or an episode that steps
-    with finite numbers or ends through the documented failure."""
+    with finite numbers or ends through the documented failure. (One case a leaf: the
+    extremes that stiffen the plant make the adaptive stepper take its smallest steps.)"""
+    default = META[key]["value"]
+    first = default[0] if isinstance(default, tuple) else default
     failures = []
-    for key in LEAVES:
-        default = META[key]["value"]
-        if "entries" in META[key]:
-            continue  # a list of mappings (faults.schedule): tests/test_faults.py
-        first = default[0] if isinstance(default, tuple) else default
-        if isinstance(first, bool | str):
+    for value in _extremes(first):
+        given = [value] * len(default) if isinstance(default, tuple) else value
+        try:
+            _runs_or_fails_cleanly(load_config(overrides={key: given}))
+        except ConfigError:
             continue
-        for value in _extremes(first):
-            given = [value] * len(default) if isinstance(default, tuple) else value
-            try:
-                _runs_or_fails_cleanly(load_config(overrides={key: given}))
-            except ConfigError:
-                continue
-            except Exception as exc:
-                failures.append(f"{key}={value!r}: {type(exc).__name__}: {exc}")
+        except Exception as exc:
+            failures.append(f"{key}={value!r}: {type(exc).__name__}: {exc}")
     assert not failures, "\n".join(failures)
 
 
