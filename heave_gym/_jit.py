@@ -29,6 +29,16 @@ edit to any of them recompiles all of them in the next process, and an edit to a
 module recompiles nothing. The locators are numba's own
 (in-tree ``__pycache__``, ``NUMBA_CACHE_DIR``, the user-wide cache for a read-only install)
 with that stamp; they are put in front of numba's list for this package's files only.
+
+Inside an entry point the tick loop runs on borrowed arrays (:func:`borrow`): numba counts
+the references a compiled function holds to each array with an atomic increment and decrement
+(``lock inc``/``lock dec``), several per array argument of every call and inlined function,
+which its pruning leaves in place around loops and branches. Borrowed arrays carry no
+reference count, so those become a test of a null pointer; the entry point's arguments and the
+work arrays it allocates (kept alive to its end with :func:`keep_alive`) own the memory.
+Measured with ``scripts/bench_env.py --against`` a checkout that counts them: a step of the
+single env takes 0.88× the time (paired per repeat 0.83×), one of the vectorized env 0.81×
+at N = 16 and 0.88× at N = 64; the numbers are the same bit for bit.
 """
 
 import hashlib
@@ -37,8 +47,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from numba import njit
-from numba.core import caching
+from numba import njit, types
+from numba.core import caching, cgutils
+from numba.extending import intrinsic
 
 PACKAGE = Path(__file__).resolve().parent
 #: a module defines compiled functions when a line starts with one of the decorators below,
@@ -123,8 +134,47 @@ tick = njit(cache=True, error_model="numpy")
 entry = njit(cache=True, error_model="numpy")
 entry_parallel = njit(cache=True, error_model="numpy", parallel=True)
 
-__all__ = ["compile_notice", "entry", "entry_parallel", "kernel", "kernels_cached", "package_stamp",
-           "tick"]
+__all__ = ["borrow", "compile_notice", "entry", "entry_parallel", "keep_alive", "kernel",
+           "kernels_cached", "package_stamp", "tick"]
+
+
+def _borrowed(context: Any, builder: Any, typ: Any, value: Any) -> Any:
+    """``value`` of numba type ``typ`` with the meminfo of every array in it set to null."""
+    if isinstance(typ, types.Array):
+        array = context.make_array(typ)(context, builder, value=value)
+        array.meminfo = cgutils.get_null_value(array.meminfo.type)
+        array.parent = cgutils.get_null_value(array.parent.type)
+        return array._getvalue()
+    if isinstance(typ, types.BaseTuple):
+        for i, member in enumerate(typ):
+            item = _borrowed(context, builder, member, builder.extract_value(value, i))
+            value = builder.insert_value(value, item, i)
+    return value
+
+
+@intrinsic
+def borrow(typingctx: Any, value: Any) -> Any:
+    """``value`` (an array, or a tuple or NamedTuple of arrays, scalars and such tuples) with
+    its arrays as borrowed references: the same data, shape and strides, no reference count,
+    so numba's counting of them costs nothing. Views of a borrowed array are borrowed too.
+    The caller keeps an owner of the memory alive for as long as they are used: an argument
+    of the entry point, or an array it allocated and hands to :func:`keep_alive` at its end."""
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        return _borrowed(context, builder, value, args[0])
+
+    return value(value), codegen
+
+
+@intrinsic
+def keep_alive(typingctx: Any, owner: Any) -> Any:
+    """A use of ``owner`` that does nothing: numba releases a variable after its last use, so
+    ``owner`` (the arrays behind borrowed ones) lives until here."""
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        return context.get_dummy_value()
+
+    return types.none(owner), codegen
 
 #: measured (README, Performance) on a 2-core machine: the first closed-loop entry point a
 #: process compiles takes about 25 s (the per-tick stages it calls are compiled with it), the

@@ -73,12 +73,19 @@ class EnvBatch:
                     "plant_hyd": np.repeat(nominal.hyd, n_envs, 0)}  # fmt: skip
         self.sim = Simulation(config, n_envs, cp=controller_rows, controller=controller, **rows)
         self.sim.cp[:] = self.task.controller_rows(self.sim.cp, self.sim.controller)
+        self._residual = self.task.residual_entries(self.sim.res)  # where the actions go
         self.dt = float(config.sim.dt_agent)
         self.out = StepOutput.zeros(n_envs, self.task)  # the last step's results, per env
         self.failed = np.zeros(n_envs, bool)  # episodes ended by a numerical failure
         self._any_failed = False  # failed.any(), kept up to date (checked every step)
         self.episode_seed = np.full(n_envs, -1, np.int64)
         self.last_log = np.zeros((n_envs, 0, core.N_LOG))
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Unpickled or deep-copied: the residual entries are a view of the simulation's
+        residual rows again (a pickled view arrives as a copy of its own)."""
+        self.__dict__.update(state)
+        self._residual = self.task.residual_entries(self.sim.res)
 
     @property
     def steps(self) -> np.ndarray:
@@ -184,7 +191,7 @@ class EnvBatch:
             raise RuntimeError("step: call reset() first")
         if self._any_failed:
             raise RuntimeError("step: an episode ended with a numerical failure; reset it first")
-        self.task.residual(actions, self.sim.res)
+        self.task.residual(actions, self._residual)
         log = self.sim.run()
         self.last_log = log  # the period's tick log (N, ticks, N_LOG): evaluation reads it
         ok = self.task.finish(log, actions, self.sim.loop, self.out)

@@ -29,11 +29,11 @@ import numpy as np
 from numba import prange
 
 from heave_gym import faults
-from heave_gym._jit import entry, entry_parallel, kernel, tick
+from heave_gym._jit import borrow, entry, entry_parallel, keep_alive, kernel, tick
 from heave_gym.controller import global_tool_position
 from heave_gym.controllers import RP, as_controller
 from heave_gym.dynamics import base_frame_acceleration, cylinder_geometry, mass_bias_terms
-from heave_gym.hydraulics import HYD, clamp_pressure, cylinder_rates, spool_rates
+from heave_gym.hydraulics import HYD, clamp_pressure, clip_command, cylinder_rates, spool_rates
 from heave_gym.kinematics import MECH, tool_position_kernel
 from heave_gym.layout import Layout, field
 from heave_gym.sensors import N_NOISE, N_Y, bit_generator, draw_noise, measure
@@ -150,10 +150,8 @@ def solve_sym3(
 
 
 class Workspace(NamedTuple):
-    """Scratch arrays of one environment, allocated once per call, never inside the loop.
-
-    (Slicing in the loop would create array views, each costing a reference count.)
-    """
+    """Scratch arrays of one environment, allocated once per call, never inside the loop
+    (and used there borrowed: :func:`heave_gym._jit.borrow`)."""
 
     k1: np.ndarray
     k2: np.ndarray
@@ -308,11 +306,6 @@ def rk4_tick(
 
 
 @kernel
-def _clip1(v: float) -> float:
-    return min(max(v, -1.0), 1.0)
-
-
-@kernel
 def _start_derivative(
     x: np.ndarray,
     st: np.ndarray,
@@ -340,7 +333,7 @@ def _start_derivative(
         for i in range(NX):
             ws.k1[i] = st[ST.K + i]
         for i in range(3):
-            du = _clip1(u[i]) - _clip1(st[ST.U + i])
+            du = clip_command(u[i]) - clip_command(st[ST.U + i])
             ws.k1[X.SD + i] += hyd[i][HYD.SPOOL_W2] * du
             ws.xp0[i] = st[ST.XP + i]
     else:
@@ -492,7 +485,8 @@ def adaptive_tick(
         s1 = 1.0 if last else (t + hs) / dt_ctrl
         err = _trial_step(x, table, k, t / dt_ctrl, s1, hs, u, mech, hyd, dt_ctrl, ws)
         if not err <= 1.0e300:  # not finite: hand the state on, the caller stops the run
-            x[:] = ws.xn
+            for i in range(NX):
+                x[i] = ws.xn[i]
             break
         smallest = hs <= h_min * (1.0 + 1e-9)
         if err > 1.0 and not smallest:
@@ -570,18 +564,19 @@ class PlantParams(NamedTuple):
 def _advance_one(
     e: int, x: np.ndarray, st: np.ndarray, tables: np.ndarray, u: np.ndarray, plant: tuple
 ) -> None:
-    p = PlantParams(*plant)
-    ws = workspace()
+    p, x, st, tables, u = borrow((PlantParams(*plant), x, st, tables, u))  # heave_gym._jit
+    owned = (workspace(), np.empty(3))
+    ws, uk = borrow(owned)
     xe, se, table, ue, mech, hyd = x[e], st[e], tables[e], u[e], p.mech[e], p.hyd[e]
     rows = (hyd[0], hyd[1], hyd[2])
     if p.tolerance > 0.0:
         error_weights(p.tolerance, p.pressure_tolerance, rows, ws.w)
-    uk = np.empty(3)
     for k in range(ue.shape[0]):
         for i in range(3):
             uk[i] = ue[k, i]
         physics_tick(xe, se, table, k, uk, mech, rows, p.dt_ctrl, p.n_sub, p.dt_min,
                      p.tolerance, ws)  # fmt: skip
+    keep_alive(owned)
 
 
 @entry
@@ -703,27 +698,30 @@ def _closed_loop_one(
     e: int, state: tuple, params: tuple, inputs: tuple, waves: StreamArrays | None, logs: np.ndarray
 ) -> None:
     """Environment ``e`` of :func:`advance_closed_loop`: its base table, then its ticks."""
-    p, drive, log = LoopParams(*params), LoopInput(*inputs), logs[e]
+    # borrowed arrays throughout (no reference counting in the tick loop: heave_gym._jit),
+    # owned by the arguments and by the call's own work arrays, kept alive to the end
+    s, p, drive = borrow((LoopState(*state), LoopParams(*params), LoopInput(*inputs)))
+    log = borrow(logs)[e]
     if waves is not None:
         member_table(waves, e, log.shape[0], drive.tables)
-    s = LoopState(*state)
     x, ss, cs, y, table = s.x[e], s.ss[e], s.cs[e], s.y[e], drive.tables[e]
     bits, res, target = bit_generator(s.rngs, e), drive.res[e], s.target[e]
     sp, cp, fp, fs = p.sp[e], p.cp[e], p.fp[e], s.fs[e]
     step = as_controller(p.ctl, e)
     dt_ctrl, n_sub, dt_min, tol, st = p.dt_ctrl, p.n_sub, p.dt_min, p.tolerance, s.st[e]
-    ws = workspace()
-    lp = Loop(np.empty(N_Y), np.empty(3), np.empty(3), np.empty(N_NOISE), np.zeros(3))
-    # the plant's working rows: the episode's, with the active plant faults applied
-    mech, hyd = p.mech[e].copy(), p.hyd[e].copy()
+    # the plant's working rows (copies of the episode's, with the active plant faults applied)
+    owned = (workspace(),
+             Loop(np.empty(N_Y), np.empty(3), np.empty(3), np.empty(N_NOISE), np.zeros(3)),
+             p.mech[e].copy(), p.hyd[e].copy(), np.empty(3))  # fmt: skip
+    ws, lp, mech, hyd, spare = borrow(owned)
     faults.apply_rows(fp, fs, p.mech[e], p.hyd[e], mech, hyd)
     rows = (hyd[0], hyd[1], hyd[2])
     if tol > 0.0:
         error_weights(tol, p.pressure_tolerance, rows, ws.w)
     q, qd, pa, pb, base, zk, yk, u = ws.q, ws.qd, lp.pa, lp.pb, ws.base, lp.z, lp.y, lp.u
     faulty = fp.shape[0] > 0 and fp[0, faults.FP.KIND] > 0.0  # faults fill the first slots
-    u_valve = np.empty(3) if faulty else u  # without faults the valves get the commands
-    for k in range(log.shape[0]):  # copies, not views: no reference count in the tick loop
+    u_valve = spare if faulty else u  # without faults the valves get the commands
+    for k in range(log.shape[0]):  # copies into the work arrays, not views
         t = s.clock[e] * dt_ctrl
         if faulty and faults.update(fp, fs, t, 0.5 * dt_ctrl, x, X.SD):
             faults.apply_rows(fp, fs, p.mech[e], p.hyd[e], mech, hyd)
@@ -753,6 +751,7 @@ def _closed_loop_one(
             log[k + 1 :] = np.nan
             break
     y[:] = yk
+    keep_alive(owned)
 
 
 @entry

@@ -225,9 +225,10 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
         return obs, info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        ok = self.batch.advance(self.batch.task.check_action(action, None)[None])
-        out = self.batch.out
-        tracking, action_term, joint_limit = out.terms[:, 0].tolist()
+        batch = self.batch
+        ok = batch.advance(batch.task.check_action(action, None)[None])
+        out = batch.out
+        tracking, action_term, joint_limit = out.terms.ravel().tolist()  # (3, 1)
         info: dict[str, Any] = {
             "tool_error": out.tool_error[0].copy(),
             "reward_tracking": tracking,
@@ -237,7 +238,7 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
         }
         if not ok:
             info["failure"] = FAILURE
-        active = self.batch.active_faults(0)
+        active = batch.active_faults(0)
         if active is not None:
             info["faults"] = active
         self._trace.append(info["tool_error"])

@@ -70,7 +70,7 @@ import numpy as np
 
 from heave_gym._jit import kernel, tick
 from heave_gym.config import Config, ConfigError
-from heave_gym.hydraulics import HYD, eigenvalue_bounds
+from heave_gym.hydraulics import HYD, fastest_mode
 from heave_gym.kinematics import MECH
 from heave_gym.layout import Layout, field
 from heave_gym.sensors import S, Y, Z
@@ -296,11 +296,11 @@ def check_plant(
         m2, h2 = mech.copy(), hyd.copy()
         _apply_one(f.row(), m2, h2)
         for i in range(3):
-            worst = max(eigenvalue_bounds(h2[i], masses[i]).items(), key=lambda kv: kv[1])
-            if worst[1] * dt >= 2.0:
+            mode, lam = fastest_mode(h2[i], masses[i])
+            if lam * dt >= 2.0:
                 raise ConfigError(
                     f"{where}[{j}].magnitude: {f.magnitude} ({f.kind}) makes cylinder {i + 1}'s "
-                    f"{worst[0]} mode explicit-unstable at {dt:.3g} s ({worst[1] * dt:.2f} >= 2)"
+                    f"{mode} mode explicit-unstable at {dt:.3g} s ({lam * dt:.2f} >= 2)"
                 )
 
 

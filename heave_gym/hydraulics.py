@@ -77,9 +77,11 @@ __all__ = [
     "N_HYD",
     "chamber_flows",
     "clamp_pressure",
+    "clip_command",
     "cylinder_rates",
     "eigenvalue_bounds",
     "end_stop_force",
+    "fastest_mode",
     "friction_force",
     "oil_stiffness",
     "orifice",
@@ -316,10 +318,16 @@ def cylinder_rates(
 
 
 @kernel
+def clip_command(u: float) -> float:
+    """A valve command clipped to the spool's range [-1, 1] (what the spool moves towards)."""
+    return min(max(u, -1.0), 1.0)
+
+
+@kernel
 def spool_rates(s: float, sd: float, u_cmd: float, row: np.ndarray) -> tuple[float, float]:
     """Spool dynamics (ṡ, s̈): second order towards the command clipped to ±1."""
-    u = min(max(u_cmd, -1.0), 1.0)
-    return sd, row[HYD.SPOOL_W2] * (u - s) - row[HYD.SPOOL_2ZW] * sd
+    return sd, row[HYD.SPOOL_W2] * (clip_command(u_cmd) - s) - row[HYD.SPOOL_2ZW] * sd
+
 
 
 @kernel
@@ -405,3 +413,8 @@ def eigenvalue_bounds(row: np.ndarray, mass: float) -> dict[str, float]:
         "friction": c_fric / mass,
     }
     return {name: float(value) for name, value in bounds.items()}
+
+
+def fastest_mode(row: np.ndarray, mass: float) -> tuple[str, float]:
+    """The fast mode of :func:`eigenvalue_bounds` with the largest |λ| (1/s), and its name."""
+    return max(eigenvalue_bounds(row, mass).items(), key=lambda kv: kv[1])

@@ -12,7 +12,7 @@ import numpy as np
 from heave_gym import core
 from heave_gym.config import Config, ConfigError, steps_per
 from heave_gym.dynamics import Manipulator
-from heave_gym.hydraulics import HYD, eigenvalue_bounds, pack_hydraulics
+from heave_gym.hydraulics import HYD, fastest_mode, pack_hydraulics
 
 __all__ = ["Plant", "check_fixed_step", "holding_pressures"]
 
@@ -39,7 +39,7 @@ def check_fixed_step(config: Config, hyd: np.ndarray) -> None:
     :func:`heave_gym.hydraulics.eigenvalue_bounds` below 2; RK4's limit is 2.8)."""
     dt, masses = float(config.sim.dt_phys), config.hydraulics.check.min_reflected_mass
     for i in range(3):
-        mode, lam = max(eigenvalue_bounds(hyd[i], masses[i]).items(), key=lambda kv: kv[1])
+        mode, lam = fastest_mode(hyd[i], masses[i])
         if lam * dt >= 2.0:
             raise ConfigError(
                 f"sim.dt_phys: {dt:.3g} s with sim.stepping fixed is unstable for cylinder "
@@ -87,7 +87,7 @@ class Plant:
         #: the physics stepper's (N, N_ST) state (:data:`heave_gym.core.STEPPER`): its next
         #: step and its counts since each environment's reset (:meth:`step_counts`)
         self.st = np.zeros((self.n_envs, core.N_ST))
-        self.st[:, core.ST.H] = self.dt_ctrl / self.n_sub
+        self._restart_stepper(slice(None))
 
     def _rows(self, given: np.ndarray | None, nominal: np.ndarray, name: str) -> np.ndarray:
         if given is None:
@@ -115,8 +115,13 @@ class Plant:
         if not np.all(np.isfinite(x)):
             raise ValueError("x: state must be finite")
         self.x[:] = x
-        self.st[:, core.ST.FRESH] = 0.0
-        self.st[:, core.ST.H] = self.dt_ctrl / self.n_sub
+        self._restart_stepper(slice(None))
+
+    def _restart_stepper(self, envs: int | slice) -> None:
+        """The stepper of environments ``envs`` starts afresh: its next step the largest
+        (``sim.dt_phys``), no stored derivative (its counts are kept)."""
+        self.st[envs, core.ST.FRESH] = 0.0
+        self.st[envs, core.ST.H] = self.dt_ctrl / self.n_sub
 
     def rest_state(self, q: np.ndarray, env: int = 0) -> np.ndarray:
         """State row at rest at joint positions ``q`` on a level base: spools closed and the
@@ -135,8 +140,8 @@ class Plant:
         """Put environment ``env`` (all when None) at rest at ``q``."""
         for e in range(self.n_envs) if env is None else (env,):
             self.x[e] = self.rest_state(q, e)
-            self.st[e] = 0.0
-            self.st[e, core.ST.H] = self.dt_ctrl / self.n_sub
+            self.st[e] = 0.0  # the counts too
+            self._restart_stepper(e)
 
     def step_counts(self) -> np.ndarray:
         """(N, 3) physics steps taken, steps rejected by the error estimate and steps cut to

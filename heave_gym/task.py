@@ -16,7 +16,7 @@ from gymnasium import spaces
 
 from heave_gym import controller as ctl
 from heave_gym import core
-from heave_gym._jit import entry, kernel
+from heave_gym._jit import borrow, entry, kernel
 from heave_gym.config import Config, ConfigError
 from heave_gym.controllers import RP, Controller
 from heave_gym.layout import Layout, field
@@ -148,19 +148,20 @@ class Task:
                              f"{type(action).__name__} {str(action)[:80]}") from None  # fmt: skip
         if a.shape != want:
             raise ValueError(f"action: expected shape {want} ({self.mode} mode), got {a.shape}")
-        in_range = (  # the common case; false for NaN
-            all(-1.0 <= v <= 1.0 for v in a.flat) if a.size <= 8 else bool((np.abs(a) <= 1.0).all())
-        )
-        if in_range:
+        if _in_range(a):  # the common case
             return a
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action: non-finite values {a.tolist()}")
         return np.clip(a, -1.0, 1.0)
 
-    def residual(self, actions: np.ndarray, out: np.ndarray) -> None:
-        """Write scaled actions (N, size) into the mode's entries of the residual rows ``out``
-        (N, N_RES); the other levels' entries are left as they are (zero from the reset)."""
-        np.multiply(actions, self.scale, out=out[:, self.offset : self.offset + self.size])
+    def residual_entries(self, res: np.ndarray) -> np.ndarray:
+        """The mode's entries (N, size) of the residual rows ``res`` (N, N_RES): a view, where
+        :meth:`residual` writes the actions (the other levels' entries stay zero)."""
+        return res[:, self.offset : self.offset + self.size]
+
+    def residual(self, actions: np.ndarray, entries: np.ndarray) -> None:
+        """Write scaled actions (N, size) into ``entries`` (:meth:`residual_entries`)."""
+        np.multiply(actions, self.scale, out=entries)
 
     # --- observation and reward ------------------------------------------------------------
 
@@ -219,6 +220,15 @@ class StepOutput(NamedTuple):
                    np.zeros((3, n_envs)), np.zeros(n_envs), np.zeros((n_envs, 2)),
                    np.zeros(n_envs, np.int64), np.zeros(n_envs), np.zeros(n_envs, bool),
                    np.zeros(n_envs, bool))  # fmt: skip
+
+
+@entry
+def _in_range(a: np.ndarray) -> bool:
+    """Every entry of ``a`` in [-1, 1] (False for NaN)."""
+    for v in a.flat:
+        if not -1.0 <= v <= 1.0:
+            return False
+    return True
 
 
 @kernel
@@ -286,7 +296,7 @@ def _reward_row(log: np.ndarray, a: np.ndarray, rw: np.ndarray) -> tuple[float, 
 def _finish(log: np.ndarray, a: np.ndarray, state: tuple, params: tuple, out: tuple) -> bool:
     """:meth:`Task.finish` for N environments (bundles: a :class:`heave_gym.core.LoopState`, a
     :class:`TaskParams` and a :class:`StepOutput`)."""
-    loop, p, o = core.LoopState(*state), TaskParams(*params), StepOutput(*out)
+    loop, p, o = borrow((core.LoopState(*state), TaskParams(*params), StepOutput(*out)))
     x, y, cs, rw = loop.x, loop.y, loop.cs, p.rw
     prev, obs, terms, reward, tool_error = o.prev, o.obs, o.terms, o.reward, o.tool_error
     steps, time, terminated, truncated = o.steps, o.time, o.terminated, o.truncated

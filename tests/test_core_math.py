@@ -1,8 +1,14 @@
 """Small pieces of the compiled core checked against closed forms."""
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
+from numba import njit
 
+from heave_gym._jit import borrow, keep_alive
 from heave_gym.core import hermite5, solve_sym3
 
 
@@ -41,3 +47,55 @@ def test_solve_sym3_matches_numpy():
         r = rng.normal(size=3)
         out = solve_sym3(m[0, 0], m[0, 1], m[0, 2], m[1, 1], m[1, 2], m[2, 2], *r)
         np.testing.assert_allclose(out, np.linalg.solve(m, r), rtol=1e-10, atol=1e-12)
+
+
+def test_borrowed_arrays_share_the_data_and_shape_of_their_owners():
+    """heave_gym._jit.borrow: the same memory, shape and strides (writes reach the owner),
+    through nested tuples; scalars pass unchanged."""
+
+    @njit
+    def write_through(a, pair):
+        b, (c, k) = borrow((a, pair))
+        owned = np.zeros(4)
+        d = borrow(owned)
+        d[1:3] = 2.0
+        b[0, 1] = 5.0
+        c[1::2] = d[1:3]
+        total = d.sum()
+        keep_alive(owned)
+        return b.shape[0] * 100 + b.shape[1] * 10 + k, total, c.strides[0]
+
+    a, c = np.zeros((2, 3)), np.zeros(10)[::2]
+    assert write_through(a, (c, 7)) == (237, 4.0, 16)
+    assert a[0, 1] == 5.0 and a.sum() == 5.0
+    assert c.tolist() == [0.0, 2.0, 0.0, 2.0, 0.0]
+
+
+CLOSED_LOOP_ALLOCATIONS = """
+import sys, gymnasium as gym, numpy as np, heave_gym
+from numba.core.runtime import rtsys
+env = gym.make("HeaveComp-v0")
+faults = [{"kind": "spool_stuck", "target": "2", "onset": 0.1}] if sys.argv[1] == "1" else None
+env.reset(seed=0, options={"faults": faults})
+a = np.zeros(env.action_space.shape, np.float32)
+env.step(a)
+before = rtsys.get_allocation_stats()
+for _ in range(30):
+    env.step(a)
+after = rtsys.get_allocation_stats()
+print(after.alloc - before.alloc, after.free - before.free,
+      after.mi_alloc - before.mi_alloc, after.mi_free - before.mi_free)
+"""
+
+
+@pytest.mark.parametrize("faulty", [False, True])
+def test_the_compiled_step_frees_what_it_allocates(faulty):
+    """The closed loop runs on borrowed arrays (heave_gym._jit.borrow) beside work arrays it
+    allocates: every allocation of a step is freed by its end (numba's allocation counts),
+    with and without faults (which use a work array of their own)."""
+    env = {**os.environ, "NUMBA_NRT_STATS": "1"}
+    argv = [sys.executable, "-c", CLOSED_LOOP_ALLOCATIONS, str(int(faulty))]
+    done = subprocess.run(argv, capture_output=True, text=True, env=env, timeout=900, check=True)
+    alloc, free, mi_alloc, mi_free = map(int, done.stdout.split())
+    assert alloc > 0 and mi_alloc > 0  # the counts are on: the step allocates its work arrays
+    assert (alloc, mi_alloc) == (free, mi_free)
