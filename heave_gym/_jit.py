@@ -18,7 +18,10 @@ arrays and scalars such as :class:`heave_gym.core.LoopState` and
 parallel twin. They cross from Python as plain tuples (``tuple(bundle)``), which numba's
 dispatcher types in C (a NamedTuple argument costs about 0.7 µs more per call, measured), and
 the kernel names them again with ``Bundle(*args)``, which compiles to nothing. numba's
-parallel loops take no nested tuples, so a bundle holds arrays and scalars only.
+parallel loops take no nested tuples, so a bundle holds arrays and scalars only. Each call
+costs about 0.2 µs per array it unboxes, whatever its size (measured): the single env's step
+is therefore one call of 42 arrays (:meth:`heave_gym.task.Task.advance`) rather than the
+three a batch's step makes (the residual, the threaded loop, the results).
 
 numba keys a cached function on its own source file only, but inlining and calls compile
 the functions of other modules into it: edit ``hydraulics.py`` and ``core``'s cached loop would
@@ -134,8 +137,8 @@ tick = njit(cache=True, error_model="numpy")
 entry = njit(cache=True, error_model="numpy")
 entry_parallel = njit(cache=True, error_model="numpy", parallel=True)
 
-__all__ = ["borrow", "compile_notice", "entry", "entry_parallel", "keep_alive", "kernel",
-           "kernels_cached", "package_stamp", "tick"]
+__all__ = ["ENV_ENTRIES", "borrow", "compile_notice", "entry", "entry_parallel", "entry_points",
+           "keep_alive", "kernel", "kernels_cached", "package_stamp", "tick"]
 
 
 def _borrowed(context: Any, builder: Any, typ: Any, value: Any) -> Any:
@@ -177,9 +180,10 @@ def keep_alive(typingctx: Any, owner: Any) -> Any:
     return types.none(owner), codegen
 
 #: measured (README, Performance) on a 2-core machine: the first closed-loop entry point a
-#: process compiles takes about 25 s (the per-tick stages it calls are compiled with it), the
-#: other one (serial or threaded) then about 3 s
-COMPILE_SECONDS = {"first": 25, "second": 3}
+#: process compiles takes about 190 s from the env's construction to its first step (the
+#: per-tick stages it calls are compiled with it), each other one then up to 15 s (the
+#: threaded one 13 s, the serial one 4 s)
+COMPILE_SECONDS = {"first": 190, "second": 15}
 _notice = {"given": False}
 
 
@@ -192,26 +196,42 @@ def _cached(dispatcher: Any) -> bool:
         return True
 
 
-def kernels_cached() -> bool:
-    """Whether numba's cache holds both closed-loop entry points (serial and threaded) for
-    the package's source as it is now."""
-    from heave_gym import core
+def entry_points() -> dict[str, Any]:
+    """The closed loop's entry points by name: ``step`` (a batch of one environment stepped
+    by its task, :meth:`heave_gym.task.Task.advance`), ``threaded`` (a batch of several,
+    :func:`heave_gym.core.advance_closed_loop_parallel`) and ``serial``
+    (:func:`heave_gym.core.advance_closed_loop`, a bare simulation of one environment)."""
+    from heave_gym import core, task
 
-    return _cached(core.advance_closed_loop) and _cached(core.advance_closed_loop_parallel)
+    return {"step": task._advance, "threaded": core.advance_closed_loop_parallel,
+            "serial": core.advance_closed_loop}  # fmt: skip
 
 
-def compile_notice(parallel: bool = False) -> None:
+#: the entry points environments and evaluations call (:func:`entry_points`)
+ENV_ENTRIES = ("step", "threaded")
+
+
+def kernels_cached(names: tuple[str, ...] = ENV_ENTRIES) -> bool:
+    """Whether numba's cache holds the named entry points (:func:`entry_points`) for the
+    package's source as it is now."""
+    entries = entry_points()
+    return all(_cached(entries[name]) for name in names)
+
+
+def compile_notice(*names: str) -> None:
     """Print to stderr, once per process, that the simulation kernels are being compiled,
-    when the cache lacks the closed loop's entry point (``parallel``: the threaded one too)."""
-    from heave_gym import core
-
+    when the cache lacks one of the named entry points (:func:`entry_points`) the caller is
+    about to call; the estimate counts the per-tick stages once (the first entry compiled
+    brings them with it) and the other missing entries at :data:`COMPILE_SECONDS` each."""
     if _notice["given"]:
         return
-    serial, threaded = _cached(core.advance_closed_loop), _cached(core.advance_closed_loop_parallel)
-    missing = (not serial) + (parallel and not threaded)
-    if missing:  # the first entry compiled brings the per-tick stages with it
-        first = "second" if serial or threaded else "first"
-        seconds = COMPILE_SECONDS[first] + (missing - 1) * COMPILE_SECONDS["second"]
+    entries = entry_points()
+    missing = sum(not _cached(entries[name]) for name in names)
+    if missing:
+        fresh = not any(_cached(entry) for entry in entries.values())
+        seconds = missing * COMPILE_SECONDS["second"]
+        if fresh:
+            seconds += COMPILE_SECONDS["first"] - COMPILE_SECONDS["second"]
         _notice["given"] = True
         print(f"heave-gym: compiling the simulation kernels, about {seconds} s, once per "
               "install (later runs load them from the cache)",

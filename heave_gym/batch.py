@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from heave_gym import core, faults
+from heave_gym._jit import compile_notice
 from heave_gym.config import Config
 from heave_gym.controllers import Controller, Selection, resolve
 from heave_gym.plant import Plant
@@ -71,7 +72,9 @@ class EnvBatch:
             nominal = Plant(plant, 1)
             rows = {"plant_mech": np.repeat(nominal.mech, n_envs, 0),
                     "plant_hyd": np.repeat(nominal.hyd, n_envs, 0)}  # fmt: skip
-        self.sim = Simulation(config, n_envs, cp=controller_rows, controller=controller, **rows)
+        self.sim = Simulation(config, n_envs, cp=controller_rows, controller=controller,
+                              notice=False, **rows)  # fmt: skip
+        compile_notice("step" if n_envs == 1 else "threaded")  # what advance() calls
         self.sim.cp[:] = self.task.controller_rows(self.sim.cp, self.sim.controller)
         self._residual = self.task.residual_entries(self.sim.res)  # where the actions go
         self.dt = float(config.sim.dt_agent)
@@ -191,10 +194,15 @@ class EnvBatch:
             raise RuntimeError("step: call reset() first")
         if self._any_failed:
             raise RuntimeError("step: an episode ended with a numerical failure; reset it first")
-        self.task.residual(actions, self._residual)
-        log = self.sim.run()
+        if self.n == 1:  # one compiled call (the threaded loop's batches: three)
+            loop = self.sim.loop_args()
+            ok = self.task.advance(loop, actions, self.out)
+            log = loop[-1]
+        else:
+            self.task.residual(actions, self._residual)
+            log = self.sim.run()
+            ok = self.task.finish(log, actions, self.sim.loop, self.out)
         self.last_log = log  # the period's tick log (N, ticks, N_LOG): evaluation reads it
-        ok = self.task.finish(log, actions, self.sim.loop, self.out)
         if not ok:
             self.failed |= self.out.terminated
             self._any_failed = True

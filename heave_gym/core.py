@@ -150,8 +150,8 @@ def solve_sym3(
 
 
 class Workspace(NamedTuple):
-    """Scratch arrays of one environment, allocated once per call, never inside the loop
-    (and used there borrowed: :func:`heave_gym._jit.borrow`)."""
+    """Scratch arrays of one environment: views of one allocation per call, never one inside
+    the loop (and used there borrowed: :func:`heave_gym._jit.borrow`)."""
 
     k1: np.ndarray
     k2: np.ndarray
@@ -170,13 +170,20 @@ class Workspace(NamedTuple):
     xp0: np.ndarray  # piston positions at the adaptive step's start
 
 
+#: the entries of a :class:`Workspace`: eight state vectors, three base samples, four triples
+WORKSPACE_SIZE = 8 * NX + 3 * 6 + 4 * 3
+
+
 @kernel
-def workspace() -> Workspace:
-    """Fresh :class:`Workspace`."""
+def workspace(buf: np.ndarray) -> Workspace:
+    """A :class:`Workspace` of views into ``buf`` (at least :data:`WORKSPACE_SIZE` entries,
+    from its start): one allocation per call rather than one per array."""
+    o = 8 * NX
     return Workspace(
-        np.empty(NX), np.empty(NX), np.empty(NX), np.empty(NX), np.empty(NX), np.empty(NX),
-        np.empty(NX), np.empty(NX), np.empty(6), np.empty(6), np.empty(6), np.empty(3),
-        np.empty(3), np.empty(3), np.empty(3),
+        buf[0:NX], buf[NX : 2 * NX], buf[2 * NX : 3 * NX], buf[3 * NX : 4 * NX],
+        buf[4 * NX : 5 * NX], buf[5 * NX : 6 * NX], buf[6 * NX : 7 * NX], buf[7 * NX : o],
+        buf[o : o + 6], buf[o + 6 : o + 12], buf[o + 12 : o + 18], buf[o + 18 : o + 21],
+        buf[o + 21 : o + 24], buf[o + 24 : o + 27], buf[o + 27 : o + 30],
     )  # fmt: skip
 
 
@@ -565,8 +572,9 @@ def _advance_one(
     e: int, x: np.ndarray, st: np.ndarray, tables: np.ndarray, u: np.ndarray, plant: tuple
 ) -> None:
     p, x, st, tables, u = borrow((PlantParams(*plant), x, st, tables, u))  # heave_gym._jit
-    owned = (workspace(), np.empty(3))
-    ws, uk = borrow(owned)
+    owned = np.empty(WORKSPACE_SIZE + 3)  # the call's work arrays, in one
+    buf = borrow(owned)
+    ws, uk = workspace(buf), buf[WORKSPACE_SIZE:]
     xe, se, table, ue, mech, hyd = x[e], st[e], tables[e], u[e], p.mech[e], p.hyd[e]
     rows = (hyd[0], hyd[1], hyd[2])
     if p.tolerance > 0.0:
@@ -622,6 +630,18 @@ class Loop(NamedTuple):
     pb: np.ndarray
     z: np.ndarray
     u: np.ndarray  # the valve commands the controller writes
+
+
+#: the entries of a :class:`Loop`
+LOOP_SIZE = N_Y + 3 + 3 + N_NOISE + 3
+
+
+@kernel
+def loop_scratch(buf: np.ndarray) -> Loop:
+    """A :class:`Loop` of views into ``buf`` (at least :data:`LOOP_SIZE` entries)."""
+    o = N_Y + 6
+    return Loop(buf[0:N_Y], buf[N_Y : N_Y + 3], buf[N_Y + 3 : o], buf[o : o + N_NOISE],
+                buf[o + N_NOISE : o + N_NOISE + 3])  # fmt: skip
 
 
 @tick
@@ -709,11 +729,18 @@ def _closed_loop_one(
     sp, cp, fp, fs = p.sp[e], p.cp[e], p.fp[e], s.fs[e]
     step = as_controller(p.ctl, e)
     dt_ctrl, n_sub, dt_min, tol, st = p.dt_ctrl, p.n_sub, p.dt_min, p.tolerance, s.st[e]
-    # the plant's working rows (copies of the episode's, with the active plant faults applied)
-    owned = (workspace(),
-             Loop(np.empty(N_Y), np.empty(3), np.empty(3), np.empty(N_NOISE), np.zeros(3)),
-             p.mech[e].copy(), p.hyd[e].copy(), np.empty(3))  # fmt: skip
-    ws, lp, mech, hyd, spare = borrow(owned)
+    # the call's work arrays in one: the workspace, the loop's, the plant's working rows
+    # (copies of the episode's, with the active plant faults applied), the faults' commands
+    n_mech, n_hyd = p.mech.shape[1], p.hyd.shape[2]
+    owned = np.empty(WORKSPACE_SIZE + LOOP_SIZE + n_mech + 3 * n_hyd + 3)
+    buf = borrow(owned)
+    ws, lp = workspace(buf), loop_scratch(buf[WORKSPACE_SIZE:])
+    o = WORKSPACE_SIZE + LOOP_SIZE
+    mech, hyd = buf[o : o + n_mech], buf[o + n_mech : o + n_mech + 3 * n_hyd].reshape((3, n_hyd))
+    spare = buf[o + n_mech + 3 * n_hyd :]
+    mech[:] = p.mech[e]
+    hyd[:] = p.hyd[e]
+    lp.u[:] = 0.0
     faults.apply_rows(fp, fs, p.mech[e], p.hyd[e], mech, hyd)
     rows = (hyd[0], hyd[1], hyd[2])
     if tol > 0.0:

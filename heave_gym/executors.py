@@ -189,8 +189,9 @@ def _ray_task(stamp: str, fn: Callable[..., Any], *args: Any) -> tuple[Any, Task
 
 
 def warm_kernels() -> None:
-    """Compile (or load from the cache) both closed-loop entry points: a short episode alone
-    (serial) and two in a batch (threaded)."""
+    """Compile (or load from the cache) the closed-loop entry points environments call
+    (:data:`heave_gym._jit.ENV_ENTRIES`): a short episode alone (the single env's step) and
+    two in a batch (threaded)."""
     from heave_gym.config import load_config
     from heave_gym.evaluation import Episode, evaluate
 

@@ -52,6 +52,8 @@ class Simulation:
     (N, controller parameters) give per-environment plant, sensor and controller parameters
     (domain randomisation, ablations side by side); by default every row is the
     configuration's (the controller's packed from it, with the selection's overrides).
+    ``notice``: say when the closed loop is about to be compiled
+    (:func:`heave_gym._jit.compile_notice`).
     """
 
     def __init__(
@@ -64,13 +66,15 @@ class Simulation:
         sp: np.ndarray | None = None,
         cp: np.ndarray | None = None,
         controller: str | Controller | Selection = "classical",
+        notice: bool = True,
     ) -> None:
         self.config = config
         self.selection = resolve(controller)
         self.controller = ctl = self.selection.controller
         self.plant = Plant(config, n_envs, mech=plant_mech, hyd=plant_hyd)
         self.n_envs = n = self.plant.n_envs
-        compile_notice(parallel=n > 1)
+        if notice:  # the entry point run() calls (an EnvBatch gives its own)
+            compile_notice("threaded" if n > 1 else "serial")
         self.dt_ctrl = self.plant.dt_ctrl
         self.ticks_per_agent = steps_per(
             config.sim.dt_agent, config.sim.dt_ctrl, "sim.dt_agent", "sim.dt_ctrl"
@@ -238,6 +242,15 @@ class Simulation:
         """Advance every environment ``n_ticks`` controller ticks (default one agent period)
         with the residual ``res`` (N, N_RES) held; returns the tick log (N, n, N_LOG) of
         :mod:`heave_gym.core` (true global tool error, unclipped commands, q)."""
+        args = self.loop_args(n_ticks, res)
+        kernel = core.advance_closed_loop_parallel if self.n_envs > 1 else core.advance_closed_loop
+        kernel(*args)
+        return args[-1]
+
+    def loop_args(self, n_ticks: int | None = None, res: np.ndarray | None = None) -> tuple:
+        """The arguments of :meth:`run`'s call of the closed loop (state, params, drive,
+        waves, log: :func:`heave_gym.core.advance_closed_loop`), with a fresh log, and the
+        base tables filled when the kernel does not advance the wave stream itself."""
         if not self.ready:
             raise RuntimeError("run: reset every environment first")
         n = self.ticks_per_agent if n_ticks is None else int(n_ticks)
@@ -249,9 +262,7 @@ class Simulation:
         if waves is None:
             self.stream.next(n, self._tables)
         log = np.empty((self.n_envs, n, core.N_LOG))
-        kernel = core.advance_closed_loop_parallel if self.n_envs > 1 else core.advance_closed_loop
-        kernel(self._loop_args, self._param_args, (self._tables, self.res), waves, log)
-        return log
+        return self._loop_args, self._param_args, (self._tables, self.res), waves, log
 
 
 def start_episode(

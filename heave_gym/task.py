@@ -191,6 +191,15 @@ class Task:
         """
         return _finish(log, actions, tuple(state), self._param_args, tuple(out))
 
+    def advance(self, loop: tuple, actions: np.ndarray, out: StepOutput) -> bool:
+        """:meth:`residual`, the closed loop and :meth:`finish` in one compiled call: the same
+        numbers as the three in turn, for a batch stepped serially (one environment: each
+        compiled call costs the unboxing of its arrays). ``loop``: the closed loop's arguments
+        (:meth:`heave_gym.simulation.Simulation.loop_args`), its log last; the residual rows
+        are its ``drive.res``. Returns :meth:`finish`'s flag."""
+        step = (actions, self.scale, self.offset, self._param_args, tuple(out))
+        return _advance(*loop, step)
+
 
 class TaskParams(NamedTuple):
     """The observation's normalisation and the reward's parameters (a kernel bundle)."""
@@ -198,6 +207,16 @@ class TaskParams(NamedTuple):
     offset: np.ndarray  # (n_obs,) subtracted from the raw observation
     inv_scale: np.ndarray  # (n_obs,) then multiplied
     rw: np.ndarray  # (REWARD.size,) REWARD
+
+
+class TaskStep(NamedTuple):
+    """What :meth:`Task.advance` adds to the closed loop's arguments (a kernel bundle)."""
+
+    actions: np.ndarray  # (N, size) checked actions
+    scale: np.ndarray  # (size,) the action scale
+    offset: int  # the mode's first entry in the residual row
+    params: tuple  # a TaskParams
+    out: tuple  # a StepOutput
 
 
 class StepOutput(NamedTuple):
@@ -327,3 +346,20 @@ def _finish(log: np.ndarray, a: np.ndarray, state: tuple, params: tuple, out: tu
             reward[e] = -rw[RW.PENALTY]
             truncated[e] = False
     return all_ok
+
+
+@entry
+def _advance(
+    state: tuple, params: tuple, drive: tuple, waves: tuple | None, log: np.ndarray, step: tuple
+) -> bool:
+    """:meth:`Task.advance`: the closed loop's arguments (those of
+    :func:`heave_gym.core.advance_closed_loop`) and a :class:`TaskStep`. The scaled actions
+    into the residual rows, each environment's ticks in turn, then :func:`_finish`."""
+    task = TaskStep(*step)
+    a, scale, res = task.actions, task.scale, core.LoopInput(*drive).res
+    for e in range(a.shape[0]):
+        for i in range(a.shape[1]):
+            res[e, task.offset + i] = a[e, i] * scale[i]
+    for e in range(log.shape[0]):
+        core._closed_loop_one(e, state, params, drive, waves, log)
+    return _finish(log, a, state, task.params, task.out)

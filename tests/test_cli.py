@@ -101,34 +101,83 @@ def _dispatcher(cached: bool) -> SimpleNamespace:
     return SimpleNamespace(_cache=SimpleNamespace(_cache_file=index))
 
 
-def test_the_compile_notice_is_given_once_and_only_when_needed(monkeypatch, capsys) -> None:
-    from heave_gym import core
+def _entries(monkeypatch, **cached: bool) -> None:
+    """Stand-ins for the closed loop's entry points, cached or not (:func:`_jit.entry_points`)."""
+    monkeypatch.setattr(_jit, "entry_points",
+                        lambda: {name: _dispatcher(c) for name, c in cached.items()})  # fmt: skip
 
+
+def test_the_compile_notice_is_given_once_and_only_when_needed(monkeypatch, capsys) -> None:
     monkeypatch.setattr(_jit, "_notice", {"given": False})
-    monkeypatch.setattr(core, "advance_closed_loop", _dispatcher(True))
-    monkeypatch.setattr(core, "advance_closed_loop_parallel", _dispatcher(False))
-    _jit.compile_notice(parallel=False)
-    assert capsys.readouterr().err == ""  # the serial entry is cached
-    _jit.compile_notice(parallel=True)
+    _entries(monkeypatch, step=True, threaded=False, serial=False)
+    _jit.compile_notice("step")
+    assert capsys.readouterr().err == ""  # the env's entry is cached
+    _jit.compile_notice("step", "threaded")
     err = capsys.readouterr().err  # the threaded entry alone: the per-tick stages are cached
     assert f"about {_jit.COMPILE_SECONDS['second']} s, once per install" in err
-    monkeypatch.setattr(core, "advance_closed_loop", _dispatcher(False))
-    _jit.compile_notice(parallel=True)
+    _entries(monkeypatch, step=False, threaded=False, serial=False)
+    _jit.compile_notice("step", "threaded")
     assert capsys.readouterr().err == ""  # once per process
     monkeypatch.setattr(_jit, "_notice", {"given": False})
-    monkeypatch.setattr(core, "advance_closed_loop_parallel", _dispatcher(False))
-    _jit.compile_notice(parallel=True)  # nothing cached: both entries
+    _jit.compile_notice("step", "threaded")  # nothing cached: the stages and both entries
     seconds = _jit.COMPILE_SECONDS["first"] + _jit.COMPILE_SECONDS["second"]
     assert f"about {seconds} s" in capsys.readouterr().err
+    monkeypatch.setattr(_jit, "_notice", {"given": False})
+    _entries(monkeypatch, step=False, threaded=False, serial=True)
+    _jit.compile_notice("step")  # another entry is cached: so are the stages
+    assert f"about {_jit.COMPILE_SECONDS['second']} s" in capsys.readouterr().err
+
+
+def test_the_notice_names_the_entry_points_that_are_called(monkeypatch) -> None:
+    """An environment notices the entry its steps call, a bare simulation its own."""
+    import heave_gym.batch
+    import heave_gym.simulation
+    from heave_gym.batch import EnvBatch
+    from heave_gym.config import load_config
+    from heave_gym.simulation import Simulation
+
+    asked: list[tuple[str, ...]] = []
+    for module in (heave_gym.batch, heave_gym.simulation):
+        monkeypatch.setattr(module, "compile_notice", lambda *names: asked.append(names))
+    config = load_config()
+    EnvBatch(config, 1)
+    EnvBatch(config, 2)
+    Simulation(config, 1)
+    Simulation(config, 2)
+    assert asked == [("step",), ("threaded",), ("serial",), ("threaded",)]
+    assert set(_jit.ENV_ENTRIES) == {"step", "threaded"} <= set(_jit.entry_points())
+
+
+def test_warming_the_kernels_calls_what_environments_call(monkeypatch) -> None:
+    """A Ray worker warms the kernels until kernels_cached() holds: the evaluations it runs
+    call exactly the entry points that checks (ENV_ENTRIES)."""
+    from heave_gym import core, task
+    from heave_gym.executors import warm_kernels
+
+    called: set[str] = set()
+    where = {"step": (task, "_advance"), "threaded": (core, "advance_closed_loop_parallel"),
+             "serial": (core, "advance_closed_loop")}  # fmt: skip
+    assert set(where) == set(_jit.entry_points())
+    for name, (module, attr) in where.items():
+        entry = getattr(module, attr)
+        monkeypatch.setattr(module, attr,
+                            lambda *a, _e=entry, _n=name: called.add(_n) or _e(*a))  # fmt: skip
+    warm_kernels()
+    assert called == set(_jit.ENV_ENTRIES)
+
+
+def test_the_readme_quotes_the_notice_of_a_first_run() -> None:
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    first = _jit.COMPILE_SECONDS["first"]
+    assert f"compiling the simulation\nkernels, about {first} s, once per install" in readme
+    assert f"about {first} s for the first closed-loop entry point" in readme
 
 
 def test_a_worker_gives_no_notice(monkeypatch, capsys) -> None:
-    from heave_gym import core
-
     monkeypatch.setattr(_jit, "_notice", {"given": False})
-    monkeypatch.setattr(core, "advance_closed_loop", _dispatcher(False))
+    _entries(monkeypatch, step=False, threaded=False, serial=False)
     _jit.quiet_compile_notice()
-    _jit.compile_notice()
+    _jit.compile_notice("step")
     assert capsys.readouterr().err == ""
 
 

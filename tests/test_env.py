@@ -405,6 +405,43 @@ def test_vector_env_equals_single_envs_with_autoreset() -> None:
     assert np.array(rows["done"]).sum() >= 2 * n  # autoreset really happened
 
 
+@pytest.mark.parametrize("faulty", [False, True])
+def test_a_batch_of_one_steps_in_one_call_as_in_three(faulty: bool) -> None:
+    """A batch of one is stepped by one compiled call (Task.advance: the residual, the closed
+    loop and the results); it gives the numbers of Task.residual, Simulation.run and
+    Task.finish called in turn, bit for bit, in every array it writes, with faults too."""
+    from heave_gym.batch import EnvBatch
+    from heave_gym.config import load_config
+
+    config = load_config()
+    fused, apart = (EnvBatch(config, 1, residual_mode="joint_velocity", randomize=True)
+                    for _ in range(2))  # fmt: skip
+    options = {"wave_seed": 4, "sea_state": "rough"}
+    if faulty:
+        options["faults"] = [{"kind": "valve_null_bias", "target": "2", "magnitude": 0.4,
+                              "onset": 0.05, "duration": 0.1}]  # fmt: skip
+    for batch in (fused, apart):
+        batch.reset_env(0, np.random.default_rng(3), options)
+    actions = np.random.default_rng(5).uniform(-1, 1, (12, 1, 3))
+    for a in actions:
+        assert fused.advance(a)
+        apart.task.residual(a, apart._residual)
+        log = apart.sim.run()
+        assert apart.task.finish(log, a, apart.sim.loop, apart.out)
+        np.testing.assert_array_equal(fused.last_log, log)
+        for name, got, want in zip(fused.out._fields, fused.out, apart.out, strict=True):
+            np.testing.assert_array_equal(got, want, err_msg=name)
+        for name, got, want in zip(core.LoopState._fields, fused.sim.loop, apart.sim.loop,
+                                   strict=True):  # fmt: skip
+            if name != "rngs":  # pointers to each batch's own generators: their states below
+                np.testing.assert_array_equal(got, want, err_msg=name)
+        np.testing.assert_array_equal(fused.sim.res, apart.sim.res)
+        states = [b.sim._rngs[0].bit_generator.state["state"] for b in (fused, apart)]
+        assert states[0] == states[1]
+    assert np.any(fused.sim.res != 0.0)  # the residual was written
+    assert bool(fused.sim.faults[0]) == faulty
+
+
 def test_sb3_vec_env_equals_single_envs() -> None:
     from heave_gym.sb3 import HeaveCompVecEnv
 

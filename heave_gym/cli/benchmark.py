@@ -7,7 +7,7 @@ import argparse
 import time
 from pathlib import Path
 
-from heave_gym._jit import compile_notice
+from heave_gym._jit import ENV_ENTRIES, compile_notice
 from heave_gym.cli.options import (
     checked_overrides,
     controller_list,
@@ -59,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
 
     config, overrides = checked_overrides(args)
     executor = executor_of(args)  # before any work: a missing extra fails at once
-    compile_notice(parallel=True)
+    compile_notice(*ENV_ENTRIES)
     presets = args.sea_states or [config.waves.preset]
     controllers = list(dict.fromkeys([*args.controllers, "passive"]))
     seeds = split_seeds("test", args.seeds)

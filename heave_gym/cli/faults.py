@@ -7,7 +7,7 @@ import argparse
 import time
 from pathlib import Path
 
-from heave_gym._jit import compile_notice
+from heave_gym._jit import ENV_ENTRIES, compile_notice
 from heave_gym.cli.options import (
     UsageError,
     checked_overrides,
@@ -113,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(f"argument --model: {path} is not a file")
         policies[name] = {"model": str(path), "env": {"randomize": False}}
     rows = list(dict.fromkeys([*args.controllers, *models, "passive"]))
-    compile_notice(parallel=True)
+    compile_notice(*ENV_ENTRIES)
     runs = [Run(c, preset, k, s) for c in cells for k in rows for s in seeds]
     update, close = progress_bar(args, "faults")
     start = time.perf_counter()

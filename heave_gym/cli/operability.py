@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-from heave_gym._jit import compile_notice
+from heave_gym._jit import ENV_ENTRIES, compile_notice
 from heave_gym.cli.options import (
     checked_overrides,
     controller_name,
@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     executor = executor_of(args)  # before any work: a missing extra fails at once
     seeds = split_seeds("test", args.seeds)
     duration = args.duration or config.sim.episode_duration
-    compile_notice(parallel=True)
+    compile_notice(*ENV_ENTRIES)
     cells = {operability_key(hs, t1): operability_cell(hs, t1, args.envelope, overrides)
              for hs in args.hs for t1 in args.t1}  # fmt: skip
     for cell in cells.values():
