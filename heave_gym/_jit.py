@@ -203,7 +203,7 @@ def entry_points() -> dict[str, Any]:
     (:func:`heave_gym.core.advance_closed_loop`, a bare simulation of one environment)."""
     from heave_gym import core, task
 
-    return {"step": task._advance, "threaded": core.advance_closed_loop_parallel,
+    return {"step": task.advance_step, "threaded": core.advance_closed_loop_parallel,
             "serial": core.advance_closed_loop}  # fmt: skip
 
 

@@ -714,10 +714,11 @@ class LoopInput(NamedTuple):
 
 
 @entry
-def _closed_loop_one(
+def closed_loop_member(
     e: int, state: tuple, params: tuple, inputs: tuple, waves: StreamArrays | None, logs: np.ndarray
 ) -> None:
-    """Environment ``e`` of :func:`advance_closed_loop`: its base table, then its ticks."""
+    """Environment ``e`` of :func:`advance_closed_loop` (and of the single env's step,
+    :func:`heave_gym.task.advance_step`): its base table, then its ticks."""
     # borrowed arrays throughout (no reference counting in the tick loop: heave_gym._jit),
     # owned by the arguments and by the call's own work arrays, kept alive to the end
     s, p, drive = borrow((LoopState(*state), LoopParams(*params), LoopInput(*inputs)))
@@ -802,7 +803,7 @@ def advance_closed_loop(
     parallel loops take no nested tuples). ``log`` (N, n, N_LOG), out (:data:`LOG_ROW`).
     """
     for e in range(log.shape[0]):
-        _closed_loop_one(e, state, params, drive, waves, log)
+        closed_loop_member(e, state, params, drive, waves, log)
 
 
 @entry_parallel
@@ -811,4 +812,4 @@ def advance_closed_loop_parallel(
 ) -> None:
     """:func:`advance_closed_loop` with the batch spread over threads (the same numbers)."""
     for e in prange(log.shape[0]):  # prange's index is unsigned: int64 keeps one signature
-        _closed_loop_one(np.int64(e), state, params, drive, waves, log)
+        closed_loop_member(np.int64(e), state, params, drive, waves, log)

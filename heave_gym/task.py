@@ -23,7 +23,7 @@ from heave_gym.layout import Layout, field
 from heave_gym.sensors import MEASUREMENT, N_Y
 
 __all__ = ["MODES", "N_OBS", "OBS", "OBSERVATION", "OBS_CLIP", "REWARD", "RW", "StepOutput",
-           "Task", "observation_names"]  # fmt: skip
+           "Task", "TaskStep", "advance_step", "observation_names"]  # fmt: skip
 
 #: residual mode → (first index in the residual row, action size)
 MODES = {mode: (getattr(ctl.RES, name), ctl.RESIDUAL.field(name).size)
@@ -198,7 +198,7 @@ class Task:
         (:meth:`heave_gym.simulation.Simulation.loop_args`), its log last; the residual rows
         are its ``drive.res``. Returns :meth:`finish`'s flag."""
         step = (actions, self.scale, self.offset, self._param_args, tuple(out))
-        return _advance(*loop, step)
+        return advance_step(*loop, step)
 
 
 class TaskParams(NamedTuple):
@@ -349,17 +349,18 @@ def _finish(log: np.ndarray, a: np.ndarray, state: tuple, params: tuple, out: tu
 
 
 @entry
-def _advance(
+def advance_step(
     state: tuple, params: tuple, drive: tuple, waves: tuple | None, log: np.ndarray, step: tuple
 ) -> bool:
     """:meth:`Task.advance`: the closed loop's arguments (those of
     :func:`heave_gym.core.advance_closed_loop`) and a :class:`TaskStep`. The scaled actions
-    into the residual rows, each environment's ticks in turn, then :func:`_finish`."""
+    into the residual rows, each environment's ticks in turn
+    (:func:`heave_gym.core.closed_loop_member`), then :func:`_finish`."""
     task = TaskStep(*step)
     a, scale, res = task.actions, task.scale, core.LoopInput(*drive).res
     for e in range(a.shape[0]):
         for i in range(a.shape[1]):
             res[e, task.offset + i] = a[e, i] * scale[i]
     for e in range(log.shape[0]):
-        core._closed_loop_one(e, state, params, drive, waves, log)
+        core.closed_loop_member(e, state, params, drive, waves, log)
     return _finish(log, a, state, task.params, task.out)

@@ -155,8 +155,8 @@ def test_warming_the_kernels_calls_what_environments_call(monkeypatch) -> None:
     from heave_gym.executors import warm_kernels
 
     called: set[str] = set()
-    where = {"step": (task, "_advance"), "threaded": (core, "advance_closed_loop_parallel"),
-             "serial": (core, "advance_closed_loop")}  # fmt: skip
+    where = {"step": (task, "advance_step"), "serial": (core, "advance_closed_loop"),
+             "threaded": (core, "advance_closed_loop_parallel")}  # fmt: skip
     assert set(where) == set(_jit.entry_points())
     for name, (module, attr) in where.items():
         entry = getattr(module, attr)
