@@ -138,7 +138,7 @@ entry = njit(cache=True, error_model="numpy")
 entry_parallel = njit(cache=True, error_model="numpy", parallel=True)
 
 __all__ = ["ENV_ENTRIES", "borrow", "compile_notice", "entry", "entry_parallel", "entry_points",
-           "keep_alive", "kernel", "kernels_cached", "package_stamp", "tick"]
+           "keep_alive", "kernel", "kernels_cached", "package_stamp", "stages", "tick"]
 
 
 def _borrowed(context: Any, builder: Any, typ: Any, value: Any) -> Any:
@@ -207,6 +207,14 @@ def entry_points() -> dict[str, Any]:
             "serial": core.advance_closed_loop}  # fmt: skip
 
 
+def stages() -> Any:
+    """What every closed-loop entry point calls, with the per-tick stages under it
+    (:func:`heave_gym.core.closed_loop_member`): not cached, they compile with the first."""
+    from heave_gym import core
+
+    return core.closed_loop_member
+
+
 #: the entry points environments and evaluations call (:func:`entry_points`)
 ENV_ENTRIES = ("step", "threaded")
 
@@ -221,16 +229,15 @@ def kernels_cached(names: tuple[str, ...] = ENV_ENTRIES) -> bool:
 def compile_notice(*names: str) -> None:
     """Print to stderr, once per process, that the simulation kernels are being compiled,
     when the cache lacks one of the named entry points (:func:`entry_points`) the caller is
-    about to call; the estimate counts the per-tick stages once (the first entry compiled
-    brings them with it) and the other missing entries at :data:`COMPILE_SECONDS` each."""
+    about to call; the estimate (:data:`COMPILE_SECONDS`) counts the per-tick stages when
+    they are not cached (:func:`stages`) and each missing entry."""
     if _notice["given"]:
         return
     entries = entry_points()
     missing = sum(not _cached(entries[name]) for name in names)
     if missing:
-        fresh = not any(_cached(entry) for entry in entries.values())
         seconds = missing * COMPILE_SECONDS["second"]
-        if fresh:
+        if not _cached(stages()):
             seconds += COMPILE_SECONDS["first"] - COMPILE_SECONDS["second"]
         _notice["given"] = True
         print(f"heave-gym: compiling the simulation kernels, about {seconds} s, once per "

@@ -101,15 +101,17 @@ def _dispatcher(cached: bool) -> SimpleNamespace:
     return SimpleNamespace(_cache=SimpleNamespace(_cache_file=index))
 
 
-def _entries(monkeypatch, **cached: bool) -> None:
-    """Stand-ins for the closed loop's entry points, cached or not (:func:`_jit.entry_points`)."""
+def _entries(monkeypatch, stages: bool = False, **cached: bool) -> None:
+    """Stand-ins for the closed loop's entry points and for the stages under them, cached or
+    not (:func:`_jit.entry_points`, :func:`_jit.stages`)."""
     monkeypatch.setattr(_jit, "entry_points",
                         lambda: {name: _dispatcher(c) for name, c in cached.items()})  # fmt: skip
+    monkeypatch.setattr(_jit, "stages", lambda: _dispatcher(stages))
 
 
 def test_the_compile_notice_is_given_once_and_only_when_needed(monkeypatch, capsys) -> None:
     monkeypatch.setattr(_jit, "_notice", {"given": False})
-    _entries(monkeypatch, step=True, threaded=False, serial=False)
+    _entries(monkeypatch, stages=True, step=True, threaded=False, serial=False)
     _jit.compile_notice("step")
     assert capsys.readouterr().err == ""  # the env's entry is cached
     _jit.compile_notice("step", "threaded")
@@ -123,9 +125,13 @@ def test_the_compile_notice_is_given_once_and_only_when_needed(monkeypatch, caps
     seconds = _jit.COMPILE_SECONDS["first"] + _jit.COMPILE_SECONDS["second"]
     assert f"about {seconds} s" in capsys.readouterr().err
     monkeypatch.setattr(_jit, "_notice", {"given": False})
-    _entries(monkeypatch, step=False, threaded=False, serial=True)
-    _jit.compile_notice("step")  # another entry is cached: so are the stages
+    _entries(monkeypatch, stages=True, step=False, threaded=False, serial=True)
+    _jit.compile_notice("step")  # the stages are cached: the entry alone
     assert f"about {_jit.COMPILE_SECONDS['second']} s" in capsys.readouterr().err
+    monkeypatch.setattr(_jit, "_notice", {"given": False})
+    _entries(monkeypatch, stages=False, step=False, threaded=False, serial=True)
+    _jit.compile_notice("step")  # another entry cached, the stages not (another version's)
+    assert f"about {_jit.COMPILE_SECONDS['first']} s" in capsys.readouterr().err
 
 
 def test_the_notice_names_the_entry_points_that_are_called(monkeypatch) -> None:
