@@ -19,8 +19,7 @@ from heave_gym import core, faults
 from heave_gym._jit import compile_notice
 from heave_gym.config import Config
 from heave_gym.controllers import Controller, Selection, resolve
-from heave_gym.plant import Plant
-from heave_gym.randomize import check_ranges
+from heave_gym.randomize import check_ranges, plant_rows, randomize_mode
 from heave_gym.simulation import Simulation, start_episode
 from heave_gym.task import StepOutput, Task
 
@@ -45,16 +44,17 @@ class EnvBatch:
         residual_scale: float | Sequence[float] | None = None,
         classical: bool | None = None,
         sea_state: str | Sequence[str] | None = None,
-        randomize: bool | None = None,
+        randomize: bool | str | None = None,
         controller: str | Controller | Selection = "classical",
         controller_rows: np.ndarray | None = None,
-        plant: Config | None = None,
+        plant: Config | Sequence[Config] | None = None,
     ) -> None:
         """Arguments as :class:`heave_gym.env.HeaveCompEnv`'s, and for evaluations:
         ``controller_rows`` (N, controller parameters) per-environment controller parameters
         (ablations side by side; default the configuration's) and ``plant`` the plant's
-        parameters when they differ from the controller's nominal model ``config`` (mechanics
-        and hydraulics)."""
+        parameters when they differ from the controller's nominal model ``config``
+        (mechanics, hydraulics and sensors): one configuration for every environment or one
+        per environment."""
         check_ranges(config)
         states = [sea_state] if isinstance(sea_state, str) else list(sea_state or [])
         for name in states:
@@ -65,13 +65,18 @@ class EnvBatch:
         classic = config.env.classical if classical is None else bool(classical)
         self.task = Task(config, mode, classic, residual_scale)
         self.task.check_controller(resolve(controller).controller)  # before the compile notice
-        self.randomize = config.env.randomize.enabled if randomize is None else bool(randomize)
+        self.randomize = randomize_mode(
+            config.env.randomize.enabled if randomize is None else randomize
+        )
         self.n = n_envs
         rows = {}
         if plant is not None:
-            nominal = Plant(plant, 1)
-            rows = {"plant_mech": np.repeat(nominal.mech, n_envs, 0),
-                    "plant_hyd": np.repeat(nominal.hyd, n_envs, 0)}  # fmt: skip
+            plants = [plant] * n_envs if isinstance(plant, Config) else list(plant)
+            if len(plants) != n_envs:
+                raise ValueError(f"plant: expected {n_envs} configurations, got {len(plants)}")
+            made = [plant_rows(p, {}) for p in plants]
+            rows = {name: np.stack([m[k] for m in made])
+                    for k, name in enumerate(("plant_mech", "plant_hyd", "sp"))}  # fmt: skip
         self.sim = Simulation(config, n_envs, cp=controller_rows, controller=controller,
                               notice=False, **rows)  # fmt: skip
         compile_notice("step" if n_envs == 1 else "threaded")  # what advance() calls
@@ -124,7 +129,7 @@ class EnvBatch:
             "sea_state": preset or self.config.waves.preset,
         }
         if draw is not None:
-            info["randomization"] = draw._asdict()
+            info["randomization"] = draw if isinstance(draw, dict) else draw._asdict()
         if self.sim.faults[i]:
             info["faults"] = [f.as_dict() for f in self.sim.faults[i]]
         return self.obs[i].copy(), info

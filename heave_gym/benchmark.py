@@ -16,9 +16,10 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import warnings
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -41,10 +42,14 @@ CHUNK = 8  # runs per work unit: a batch of environments in one compiled call
 
 @dataclass(frozen=True)
 class Job:
-    """Runs sharing one configuration: the base file and these overrides."""
+    """Runs sharing one configuration: the base file and these overrides; ``plants`` maps a
+    run's cell to the plant overrides its episodes run on (the controller's model stays the
+    configuration's; :attr:`heave_gym.evaluation.Episode.plant`)."""
 
     overrides: dict[str, Any]
     runs: tuple[Run, ...]
+    plants: dict[str, dict[str, Any]] = field(default_factory=dict)
+    tail: float | None = None  # s: the runs' metrics add rms_e_tail (evaluation.Recorder)
 
 
 def digest(config: Config, duration: float, section: str | None = None) -> str:
@@ -84,9 +89,10 @@ def _file_sha256(path: Path) -> str | None:
         return None  # unreadable: the run itself reports it
 
 
-def _episode(config: Config, run: Run) -> Episode:
+def _episode(config: Config, run: Run, plant: dict[str, Any] | None) -> Episode:
     selection = resolve(run.controller)
-    return Episode(run.preset, run.seed, selection.pack(config), run.key, run.controller)
+    return Episode(run.preset, run.seed, selection.pack(config), run.key, run.controller,
+                   plant=plant or None)  # fmt: skip
 
 
 def _work(
@@ -107,12 +113,14 @@ def _work(
         keep = any(run.key in traces for run in runs)
         if name:
             policy, kwargs = _policy(policies[name])
-            episodes = [Episode(r.preset, r.seed, label=r.key) for r in runs]
+            episodes = [Episode(r.preset, r.seed, label=r.key, plant=job.plants.get(r.cell))
+                        for r in runs]  # fmt: skip
             results = evaluate(config, episodes, policy, duration=duration, keep_trace=keep,
-                               **kwargs)  # fmt: skip
+                               tail=job.tail, **kwargs)  # fmt: skip
         else:
-            episodes = [_episode(config, run) for run in runs]
-            results = evaluate(config, episodes, duration=duration, keep_trace=keep)
+            episodes = [_episode(config, run, job.plants.get(run.cell)) for run in runs]
+            results = evaluate(config, episodes, duration=duration, keep_trace=keep,
+                               tail=job.tail)
         out |= {r.key: (res.metrics, res.trace) for r, res in zip(runs, results, strict=True)}
     return [(run, out[run.key][0], out[run.key][1] if run.key in traces else None)
             for run in job.runs]  # fmt: skip
@@ -168,6 +176,9 @@ def run_sweep(
     progress: Callable[[int, int], None] | None = None,
     policies: dict[str, dict[str, Any]] | None = None,
     executor: Local | RayTasks | None = None,
+    plants: dict[str, dict[str, Any]] | None = None,
+    chunk: int = CHUNK,
+    tail: float | None = None,
 ) -> dict[str, dict[str, Any]]:
     """Run (or resume) ``runs``; returns run key → {"run", "metrics", "digest"} for all of
     them. ``cells`` maps each run's cell to its overrides. ``progress(done, total)`` is called
@@ -176,12 +187,19 @@ def run_sweep(
     environment's arguments} (keyed on the model file's bytes). A cell whose overrides give
     faults adds :data:`heave_gym.metrics.FAULT_METRICS` to its runs' metrics. ``executor``:
     where the work units (:data:`CHUNK` runs of one cell) run (default :class:`Local`
-    with ``workers``); their results come back here, and only this process writes files."""
-    policies = policies or {}
+    with ``workers``); their results come back here, and only this process writes files.
+    ``plants`` maps a cell to plant overrides (the plant differs from the controller's model,
+    :attr:`heave_gym.evaluation.Episode.plant`); its cells' runs are then batched across
+    cells that share their overrides, ``chunk`` runs a work unit. A run whose episode fails
+    numerically is recorded with its metrics NaN (``null`` in its file) and ``"failed":
+    true``. ``tail`` (s): the metrics add ``rms_e_tail``, the RMS error over each episode's
+    last ``tail`` seconds."""
+    policies, plants = policies or {}, plants or {}
     executor = executor or Local(workers)
-    configs = {name: load_config(config_path, overrides=o or None) for name, o in cells.items()}
-    expected = {name: _metrics_of(c) for name, c in configs.items()}
-    digests = _run_digests(configs, runs, duration, policies)
+    configs = _configs(config_path, cells)
+    expected = {name: _metrics_of(c) | ({"rms_e_tail"} if tail else set())
+                for name, c in configs.items()}  # fmt: skip
+    digests = _run_digests(configs, runs, duration, policies, plants)
     wanted = {run.key: expected[run.cell] | _alarm_metrics(run.controller, policies,
                                                           configs[run.cell])
               for run in runs}  # fmt: skip
@@ -200,18 +218,19 @@ def run_sweep(
     total = len(runs)
     if progress:
         progress(len(done), total)
-    jobs = [Job(cells[cell], chunk)
-            for cell in cells
-            for chunk in _chunks([r for r in pending if r.cell == cell], CHUNK)]  # fmt: skip
+    jobs = [replace(j, tail=tail) for j in _jobs(cells, pending, plants, chunk)]
 
     def finish(results: list[tuple[Run, dict[str, float], np.ndarray | None]]) -> None:
         for run, metrics, trace in results:
-            record = {"run": run.__dict__, "metrics": metrics, "digest": digests[run.key]}
+            record = {"run": run.__dict__, "metrics": _json_metrics(metrics),
+                      "digest": digests[run.key]}  # fmt: skip
+            if not all(math.isfinite(v) for v in metrics.values()):
+                record["failed"] = True
             if trace is not None:
                 write_atomic(_trace_path(out, run), lambda tmp, tr=trace: np.save(tmp, tr))
                 record["trace_sha256"] = _array_sha256(trace)  # the run owns its trace
             write_json(_run_path(out, run), record)
-            done[run.key] = record
+            done[run.key] = record | {"metrics": metrics}
         if progress:
             progress(len(done), total)
 
@@ -226,22 +245,73 @@ def run_sweep(
     return done
 
 
+def _configs(config_path: str | None, cells: dict[str, dict[str, Any]]) -> dict[str, Config]:
+    """Each cell's configuration, loaded once for the cells that share their overrides."""
+    by_overrides: dict[str, Config] = {}
+    configs = {}
+    for name, o in cells.items():
+        key = json.dumps(o or {}, sort_keys=True, default=str)
+        if key not in by_overrides:
+            by_overrides[key] = load_config(config_path, overrides=o or None)
+        configs[name] = by_overrides[key]
+    return configs
+
+
+def _jobs(
+    cells: dict[str, dict[str, Any]], pending: Sequence[Run],
+    plants: dict[str, dict[str, Any]], chunk: int,
+) -> list[Job]:  # fmt: skip
+    """The work units: ``chunk`` runs of one cell each; with ``plants``, of the cells that
+    share their overrides (the plants differ, the configuration does not)."""
+    if not plants:
+        return [Job(cells[cell], part)
+                for cell in cells
+                for part in _chunks([r for r in pending if r.cell == cell], chunk)]  # fmt: skip
+    groups: dict[str, list[Run]] = {}
+    for run in pending:
+        groups.setdefault(json.dumps(cells[run.cell] or {}, sort_keys=True, default=str),
+                          []).append(run)  # fmt: skip
+    return [Job(cells[part[0].cell], part, {r.cell: plants[r.cell] for r in part
+                                            if plants.get(r.cell)})
+            for members in groups.values() for part in _chunks(members, chunk)]  # fmt: skip
+
+
+def _json_metrics(metrics: dict[str, float]) -> dict[str, float | None]:
+    """Metrics as JSON takes them: a failed episode's NaN as null."""
+    return {k: (float(v) if math.isfinite(v) else None) for k, v in metrics.items()}
+
+
 def _run_digests(
     configs: dict[str, Config], runs: Sequence[Run], duration: float,
-    policies: dict[str, dict[str, Any]],
+    policies: dict[str, dict[str, Any]], plants: dict[str, dict[str, Any]],
 ) -> dict[str, str]:  # fmt: skip
-    """Run key → digest: its cell's parameters (with its controller's own section), then its
-    controller's source or its agent's model."""
+    """Run key → digest: its cell's parameters (with its controller's own section) and plant
+    overrides, then its controller's source or its agent's model."""
     cells: dict[tuple[str, str | None], str] = {}
+    by_config: dict[tuple[int, str | None], str] = {}
     out = {}
     for run in runs:
         policy = policies.get(run.controller)
         section = None if policy else resolve(run.controller).controller.section
         if (run.cell, section) not in cells:
-            cells[run.cell, section] = digest(configs[run.cell], duration, section)
+            config = configs[run.cell]
+            if (id(config), section) not in by_config:
+                by_config[id(config), section] = digest(config, duration, section)
+            cells[run.cell, section] = by_config[id(config), section] + _plant_digest(
+                plants.get(run.cell)
+            )
         own = _policy_digest(policy) if policy else source_digest(run.controller)
         out[run.key] = cells[run.cell, section] + own
     return out
+
+
+def _plant_digest(plant: dict[str, Any] | None) -> str:
+    """A cell's plant overrides' part of its runs' digest ("" without: the digests of runs on
+    the model's plant are what they were)."""
+    if not plant:
+        return ""
+    blob = json.dumps(plant, sort_keys=True, default=str).encode()
+    return hashlib.sha256(blob).hexdigest()[:16]
 
 
 def _alarm_metrics(
@@ -294,7 +364,10 @@ def _load(out: Path, run: Run, want: str, metrics: frozenset[str]) -> dict[str, 
         return _damaged(path, "not a run record (no metrics)")
     if set(record["metrics"]) != metrics:
         return _damaged(path, "its metrics are not the sweep's")
-    return record if record.get("digest") == want else None
+    if record.get("digest") != want:
+        return None
+    record["metrics"] = {k: math.nan if v is None else v for k, v in record["metrics"].items()}
+    return record
 
 
 def _damaged(path: Path, why: str) -> None:

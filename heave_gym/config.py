@@ -7,7 +7,11 @@ The default file is ``heave_gym/params.yaml``. Each leaf is a mapping::
 with ``value``, ``unit`` and ``source`` required, and optional bounds ``min``/``max``
 (inclusive), ``gt``/``lt`` (exclusive) and ``choices`` (for strings). A leaf with
 ``entries: <what>`` holds a list of any length of mappings (``faults.schedule``), each checked
-by the module that reads it. The default file is
+by the module that reads it. ``plausible`` says how well the value is known (the
+uncertainty study, :mod:`heave_gym.sensitivity`): ``{range: [low, high], why: ...}`` for a
+number, ``{scale: [low, high], why: ...}`` a factor on every entry of the value, or
+``{fixed: why}`` for a value that is not uncertain (a choice, a numerical setting); a range
+contains the value and respects the leaf's bounds. The default file is
 also the schema: a user file or an override may only name keys it has, and each value must
 have the default's type (a float field takes ints; a list keeps its length) and respect its
 bounds. Anything else raises :class:`ConfigError` naming the key path.
@@ -24,6 +28,7 @@ from typing import Any
 import yaml
 
 __all__ = [
+    "PLANT_SECTIONS",
     "Config",
     "ConfigError",
     "check_rates",
@@ -32,8 +37,11 @@ __all__ = [
     "steps_per",
 ]
 
-_LEAF_KEYS = {"value", "unit", "source", "min", "max", "gt", "lt", "choices", "entries"}
+_LEAF_KEYS = {"value", "unit", "source", "min", "max", "gt", "lt", "choices", "entries",
+              "plausible"}
 _BOUND_KEYS = ("min", "max", "gt", "lt")
+#: the sections that describe the plant (what a plausible range may be given for)
+PLANT_SECTIONS = ("manipulator", "hydraulics", "sensors")
 
 
 class ConfigError(ValueError):
@@ -78,11 +86,13 @@ def _coerce(path: str, value: Any, default: Any) -> Any:
 
 
 def _coerce_number(path: str, value: Any, want_int: bool) -> float | int:
+    if isinstance(value, str):  # YAML 1.1 reads 4.0e8 and 1e-4 as strings: take what float() does
+        try:
+            value = float(value)
+        except ValueError:
+            raise ConfigError(f"{path}: expected a number, got str {value!r}") from None
     if isinstance(value, bool) or not isinstance(value, int | float):
-        hint = ""
-        if isinstance(value, str):
-            hint = " (YAML reads 1e-4 as a string: write 1.0e-4)"
-        raise ConfigError(f"{path}: expected a number, got {_type_name(value)} {value!r}{hint}")
+        raise ConfigError(f"{path}: expected a number, got {_type_name(value)} {value!r}")
     if want_int:
         if isinstance(value, float) and not value.is_integer():
             raise ConfigError(f"{path}: expected an integer, got {value!r}")
@@ -129,6 +139,66 @@ def _check_bounds(path: str, value: Any, spec: Mapping[str, Any]) -> None:
                 raise ConfigError(f"{path}: {value!r} out of range (must be {symbol} {spec[key]})")
 
 
+def _check_plausible(path: str, spec: Any, leaf: Mapping[str, Any], value: Any) -> None:
+    """ConfigError unless ``spec`` is a valid ``plausible`` entry of the leaf at ``path``:
+    ``{fixed: why}``, or ``{range: [low, high], why}`` (a number's range) or ``{scale: [low,
+    high], why}`` (a factor on every entry) that contains ``value`` and keeps to the leaf's
+    bounds at both ends."""
+    where = f"{path}.plausible"
+    if not isinstance(spec, Mapping):
+        raise ConfigError(f"{where}: expected a mapping, got {_type_name(spec)}")
+    kinds = [k for k in ("fixed", "range", "scale") if k in spec]
+    allowed = {"fixed"} if kinds == ["fixed"] else {kinds[0], "why"} if kinds else set()
+    if len(kinds) != 1 or set(spec) != allowed:
+        raise ConfigError(f"{where}: expected {{fixed: why}}, {{range: [low, high], why: ...}} "
+                          f"or {{scale: [low, high], why: ...}}, got keys {sorted(spec)}")
+    why = spec.get("fixed", spec.get("why"))
+    if not isinstance(why, str) or not why.strip():
+        raise ConfigError(f"{where}: the reason must be a non-empty string, got {why!r}")
+    if kinds == ["fixed"]:
+        return
+    kind = kinds[0]
+    if path.partition(".")[0] not in PLANT_SECTIONS:
+        raise ConfigError(f"{where}: a range is for the plant's parameters "
+                          f"({', '.join(PLANT_SECTIONS)}); here only {{fixed: why}}")  # fmt: skip
+    _check_range(path, leaf, value, kind, _pair(f"{where}.{kind}", spec[kind]))
+
+
+def _pair(where: str, pair: Any) -> tuple[float, float]:
+    """``pair`` as finite (low, high) with low <= high, or ConfigError naming ``where``."""
+    if not (isinstance(pair, list | tuple) and len(pair) == 2
+            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in pair)):
+        raise ConfigError(f"{where}: expected [low, high], got {pair!r}")  # fmt: skip
+    low, high = (float(v) for v in pair)
+    if not (math.isfinite(low) and math.isfinite(high) and low <= high):
+        raise ConfigError(f"{where}: expected finite low <= high, got {list(pair)}")
+    return low, high
+
+
+def _check_range(
+    path: str, leaf: Mapping[str, Any], value: Any, kind: str, pair: tuple[float, float]
+) -> None:
+    """The range ``pair`` of ``kind`` (range or scale) contains ``value``, and its ends keep
+    to the leaf's bounds."""
+    where, (low, high) = f"{path}.plausible", pair
+    values = value if isinstance(value, tuple) else (value,)
+    if isinstance(value, bool) or not all(isinstance(v, int | float) for v in values):
+        raise ConfigError(f"{where}: a range needs a number or a list of numbers")
+    if kind == "range":
+        if isinstance(value, tuple):
+            raise ConfigError(f"{where}.range: a list's range is a scale (a factor on each entry)")
+        ends = [(low,), (high,)]
+        inside = low <= value <= high
+    else:
+        ends = [tuple(v * low for v in values), tuple(v * high for v in values)]
+        inside = low <= 1.0 <= high and low >= 0.0
+    if not inside:
+        raise ConfigError(f"{where}.{kind}: {list(pair)} does not contain the value {value!r}"
+                          + (" (a scale contains 1 and is >= 0)" if kind == "scale" else ""))
+    for end in ends:
+        _check_bounds(where, end if isinstance(value, tuple) else end[0], leaf)
+
+
 def _parse_schema(node: Any, path: str, meta: dict[str, dict], values: dict) -> None:
     """Walk the default file, filling ``meta`` (path -> leaf spec) and nested ``values``."""
     if not isinstance(node, Mapping):
@@ -152,6 +222,8 @@ def _parse_schema(node: Any, path: str, meta: dict[str, dict], values: dict) -> 
             meta[sub] = dict(child, value=value)
             _check_bounds(sub, _coerce(sub, value, value), child)
             values[key] = _coerce(sub, value, value)
+            if "plausible" in child:
+                _check_plausible(sub, child["plausible"], child, values[key])
         else:
             values[key] = {}
             _parse_schema(child, sub, meta, values[key])
@@ -181,6 +253,9 @@ def _apply(node: Any, path: str, meta: dict[str, dict], values: dict) -> None:
             value = _coerce(sub, given, meta[sub]["value"])
             _check_bounds(sub, value, meta[sub])
             values[raw_key] = value
+            if _is_leaf(child) and "plausible" in child:  # the user's own range for the leaf
+                _check_plausible(sub, child["plausible"], meta[sub], value)
+                meta[sub] = dict(meta[sub], plausible=child["plausible"])
         else:
             _apply(child, sub, meta, values[raw_key])
 
@@ -279,6 +354,11 @@ class Config(Mapping[str, Any]):
         """The leaf ``key``'s bound ``name`` (min, max, gt or lt), None where it has none."""
         return self._meta[self._prefix + key].get(name)
 
+    def plausible(self, key: str) -> Mapping[str, Any] | None:
+        """The leaf ``key``'s ``plausible`` entry (``{range|scale: [low, high], why}`` or
+        ``{fixed: why}``), None where the file gives none."""
+        return self._meta[self._prefix + key].get("plausible")
+
     def unit(self, key: str) -> str:
         """Unit string of the leaf ``key`` (relative to this section)."""
         return str(self._meta[self._prefix + key]["unit"])
@@ -315,9 +395,9 @@ class Config(Mapping[str, Any]):
         """A new Config with ``overrides`` applied (only for a root Config)."""
         if self._prefix:
             raise ConfigError(f"{self._prefix[:-1]}: overrides apply to the root Config")
-        values = _deep_copy(self._values)
-        _apply(overrides, "", self._meta, values)
-        return Config(values, self._meta)
+        values, meta = _deep_copy(self._values), dict(self._meta)  # a leaf's range may change
+        _apply(overrides, "", meta, values)
+        return Config(values, meta)
 
 
 def _deep_copy(node: dict) -> dict:

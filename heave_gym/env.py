@@ -129,7 +129,8 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
     | residual_scale | None    | action scale, a float or one per action entry             |
     | classical      | None    | False: the action is the whole command (pure RL)          |
     | sea_state      | None    | "calm", "moderate", "rough", or a list: one per episode   |
-    | randomize      | None    | domain randomisation on/off (``env.randomize.enabled``)   |
+    | randomize      | None    | domain randomisation: False, True (the ``env.randomize``  |
+    |                |         | box) or "plausible" (every plant leaf's plausible range)  |
     | controller     | classical | the controller under the action, by name or import path   |
     | render_mode    | None    | "rgb_array" or "human" (a side view, below)               |
     | **overrides    |         | parameters by key, ``__`` for dots: ``sim__dt_agent=0.04`` |
@@ -138,7 +139,9 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
     (from 100000 up: held-out evaluation seeds lie below). ``options``: ``{"wave_seed": k}``
     fixes the episode seed (waves, sensor noise, randomisation and random faults),
     ``{"sea_state": name}`` the sea state of that episode, ``{"faults": [...]}`` its faults.
-    ``env.unwrapped.dt`` is the agent period in seconds.
+    ``env.unwrapped.dt`` is the agent period in seconds. With randomisation, ``reset``'s
+    ``info["randomization"]`` gives the episode's draw (the box's factors, or with
+    "plausible" the drawn value of every ranged leaf); the controller keeps the nominal model.
 
     ## Faults
 
@@ -176,7 +179,7 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
         residual_scale: float | Sequence[float] | None = None,
         classical: bool | None = None,
         sea_state: str | Sequence[str] | None = None,
-        randomize: bool | None = None,
+        randomize: bool | str | None = None,
         controller: str | Controller = "classical",
         render_mode: str | None = None,
         **overrides: Any,

@@ -32,6 +32,7 @@ from heave_gym.metrics import (
     heave_response,
     joint_margin,
 )
+from heave_gym.randomize import check_plant_overrides
 from heave_gym.simulation import Simulation, start_episode
 
 __all__ = [
@@ -87,8 +88,10 @@ def episode_steps(config: Config, duration: float | None) -> int:
 class Episode:
     """One run: sea-state ``preset``, wave ``seed``, the ``controller`` (a name or import
     path, :func:`heave_gym.controllers.resolve`), its packed parameters ``cp`` (None: from
-    the configuration, with the selection's overrides) and its ``faults`` (fault mappings,
-    :mod:`heave_gym.faults`; None: the configuration's)."""
+    the configuration, with the selection's overrides), its ``faults`` (fault mappings,
+    :mod:`heave_gym.faults`; None: the configuration's) and its ``plant``: overrides of the
+    plant's parameters (keys of :data:`heave_gym.config.PLANT_SECTIONS`) that the controller's
+    nominal model does not see (None: the plant is the model)."""
 
     preset: str
     seed: int
@@ -96,6 +99,7 @@ class Episode:
     label: str = ""
     controller: str | Controller | Selection = "classical"
     faults: tuple[dict, ...] | None = None  # the episode's faults (None: the configuration's)
+    plant: dict[str, Any] | None = None  # the episode's plant overrides (None: the model's)
 
 
 @dataclass
@@ -115,11 +119,13 @@ class Recorder:
     sampled at the agent rate). ``alarms``: the offset of a fault-detecting controller's
     :data:`~heave_gym.controllers.ALARM_REPORT` in its state, which adds
     :func:`heave_gym.metrics.alarm_metrics` (the time of the last alarm raised within an agent
-    step stands for all raised in it)."""
+    step stands for all raised in it). ``tail`` (s): the metrics add ``rms_e_tail``, the RMS
+    of ‖e‖ (mm) over the episode's last ``tail`` seconds (how its error ends)."""
 
     def __init__(
         self, config: Config, n: int, n_steps: int, ticks: int, keep_trace: bool,
         windows: Sequence[tuple[float, float] | None] = (), alarms: int | None = None,
+        tail: float | None = None,
     ) -> None:  # fmt: skip
         self.m, self.dt_ctrl = ticks, config.sim.dt_ctrl
         self.t = (np.arange(n_steps * ticks) + 1) * self.dt_ctrl
@@ -137,6 +143,7 @@ class Recorder:
         self.alarm, self.raised = alarms, np.zeros(n)
         self.alarm_times: list[list[float]] = [[] for _ in range(n)]
         self.duration = n_steps * ticks * self.dt_ctrl
+        self.tail = None if tail is None else self.t > self.duration - tail + 1e-12
 
     def record(self, k: int, log: np.ndarray, sim: Simulation) -> None:
         """Agent step ``k``'s tick log (N, ticks, N_LOG) and the state after it."""
@@ -173,6 +180,8 @@ class Recorder:
         out = error_metrics(self.e[i, self.keep].astype(np.float64))
         out["min_margin"] = float(self.margin[i])
         out["saturation"] = float(self.sat[i]) / max(int(self.keep.sum()), 1)
+        if self.tail is not None:
+            out["rms_e_tail"] = error_metrics(self.e[i, self.tail].astype(np.float64))["rms_e"]
         if self.windows[i] is not None:
             onset, end = self.windows[i]
             out |= fault_metrics(self.t, self.e[i], self.out[0, i], self.out[1, i], onset, end,
@@ -194,6 +203,7 @@ def _batch(
     keep_trace: bool,
     tick: Callable[[int], None] | None,
     env_kwargs: dict[str, Any],
+    tail: float | None = None,
 ) -> list[EpisodeResult]:
     """One batch of ``episodes`` in one :class:`~heave_gym.batch.EnvBatch`."""
     n = len(episodes)
@@ -204,6 +214,12 @@ def _batch(
         if all(c is None for c in cps)
         else np.stack([selection.pack(config) if c is None else c for c in cps])
     )
+    if any(ep.plant for ep in episodes):  # each episode its own plant, over the given one
+        base = env_kwargs.get("plant") or config
+        for ep in episodes:
+            check_plant_overrides(ep.plant or {})
+        env_kwargs = {**env_kwargs,
+                      "plant": [base.replace(ep.plant) if ep.plant else base for ep in episodes]}
     batch = EnvBatch(config, n, controller=selection, controller_rows=cp, **env_kwargs)
     unused = np.random.default_rng(0)  # the options fix every episode
     for i, ep in enumerate(episodes):
@@ -213,7 +229,7 @@ def _batch(
         batch.reset_env(i, unused, options)
     windows = [fault_window(batch.sim.faults[i]) for i in range(n)]
     rec = Recorder(config, n, n_steps, batch.sim.ticks_per_agent, keep_trace, windows,
-                   selection.controller.alarms)  # fmt: skip
+                   selection.controller.alarms, tail)  # fmt: skip
     zero = np.zeros((n, batch.task.size))
     obs = batch.obs.copy()
     failed = np.zeros(n, bool)  # episodes ended by a numerical failure: NaN from there on
@@ -254,7 +270,8 @@ def evaluate(
     keep_trace: bool = False,
     tick: Callable[[int], None] | None = None,
     plant: Config | None = None,
-    randomize: bool = False,
+    randomize: bool | str = False,
+    tail: float | None = None,
     **env_kwargs: Any,
 ) -> list[EpisodeResult]:
     """Run ``episodes`` under ``policy`` (None: the controller alone, a zero residual), in
@@ -265,10 +282,12 @@ def evaluate(
     ``env_kwargs`` are the environment's (residual_mode, residual_scale, classical,
     controller: then every episode runs that controller); with no
     policy the controller runs alone (``classical`` True). ``randomize``: domain
-    randomisation of each episode's plant (seeded by the episode). ``plant``: the plant's
-    parameters when they differ from the controller's nominal model ``config`` (mechanics and
-    hydraulics; waves, sensors and rates come from ``config``). ``tick(n)`` is called after
-    every agent step of a batch of n environments (progress).
+    randomisation of each episode's plant (seeded by the episode; True the ``env.randomize``
+    box, "plausible" the plausible box). ``plant``: the plant's parameters when they differ
+    from the controller's nominal model ``config`` (mechanics, hydraulics and sensors; waves
+    and rates come from ``config``); an episode's own ``plant`` overrides apply on top.
+    ``tick(n)`` is called after every agent step of a batch of n environments (progress).
+    ``tail`` (s): each episode's metrics add ``rms_e_tail`` (:class:`Recorder`).
     """
     n_steps = episode_steps(config, duration)
     controller = env_kwargs.pop("controller", None)
@@ -287,7 +306,7 @@ def evaluate(
         for start in range(0, len(members), batch):
             chunk = members[start : start + batch]
             done = _batch(config, [episodes[i] for i in chunk], policy, n_steps, keep_trace,
-                          tick, {**env_kwargs, "randomize": randomize})  # fmt: skip
+                          tick, {**env_kwargs, "randomize": randomize}, tail)  # fmt: skip
             for i, result in zip(chunk, done, strict=True):
                 results[i] = result
     return results  # type: ignore[return-value]

@@ -580,3 +580,100 @@ def plot_error_budget(
                  "one effect off per bar (green: it costs the gap; red: removing it hurts)",
                  fontsize=10)  # fmt: skip
     return _save(fig, path)
+
+
+def _short(key: str) -> str:
+    """A parameter's key without its section (labels of the sensitivity plots)."""
+    return key.split(".", 1)[1] if "." in key else key
+
+
+def plot_tornado(result: Mapping[str, Any], path: Path, top: int = 15) -> Path:
+    """Per controller, RMS‖e‖ with each factor alone at its low and high end against the
+    nominal plant, the ``top`` widest bars (a sensitivity study's ``tornado``)."""
+    controllers = list(result)
+    fig = _figure(5.2 * len(controllers), 0.32 * top + 1.6)
+    for ax, c in zip(np.atleast_1d(fig.subplots(1, len(controllers))), controllers, strict=True):
+        nominal = result[c]["nominal"]["rms_e"]
+        ends = {k: (v["low"]["rms_e"], v["high"]["rms_e"]) for k, v in result[c]["factors"].items()}
+        keys = sorted(ends, key=lambda k: -max(abs(e - nominal) for e in ends[k]))[:top][::-1]
+        y = np.arange(len(keys))
+        for i, key in enumerate(keys):
+            low, high = ends[key]
+            ax.barh(i + 0.2, low - nominal, left=nominal, color="tab:blue", height=0.4,
+                    label="low end" if i == 0 else None)  # fmt: skip
+            ax.barh(i - 0.2, high - nominal, left=nominal, color="tab:red", height=0.4,
+                    label="high end" if i == 0 else None)  # fmt: skip
+        ax.axvline(nominal, color="k", lw=0.8)
+        ax.set_yticks(y, [_short(k) for k in keys], fontsize=8)
+        spread = max(max(ends[k]) for k in ends) / max(min(min(ends[k]) for k in ends), 1e-9)
+        if spread > 20.0:
+            ax.set_xscale("log")
+        ax.set_xlabel("RMS ‖e‖ (mm), one factor at an end of its range")
+        ax.set_title(f"{c} (nominal {nominal:.2f} mm)")
+        ax.legend(fontsize=8, loc="lower right")
+    return _save(fig, path)
+
+
+def plot_morris(result: Mapping[str, Any], controllers: Sequence[str], path: Path,
+                output: str = "rms_e", labels: int = 8) -> Path:  # fmt: skip
+    """Morris μ* against σ of ``output`` per controller, the ``labels`` largest named."""
+    fig = _figure(5.0 * len(controllers), 4.4)
+    for ax, c in zip(np.atleast_1d(fig.subplots(1, len(controllers))), controllers, strict=True):
+        table = result[c][output]
+        keys = list(table)
+        mu = np.array([table[k]["mu_star"] or 0.0 for k in keys])
+        sigma = np.array([table[k]["sigma"] or 0.0 for k in keys])
+        conf = np.array([table[k]["mu_star_conf"] or 0.0 for k in keys])
+        ax.errorbar(mu, sigma, xerr=conf, fmt="o", ms=4, color="tab:blue", ecolor="0.7", lw=1)
+        for i in np.argsort(-mu)[:labels]:
+            ax.annotate(_short(keys[i]), (mu[i], sigma[i]), fontsize=7, xytext=(3, 3),
+                        textcoords="offset points")  # fmt: skip
+        ax.set_xlabel(f"μ* ({output})")
+        ax.set_ylabel(f"σ ({output})")
+        ax.set_title(f"Morris, {c}")
+    return _save(fig, path)
+
+
+def plot_sobol(result: Mapping[str, Any], controllers: Sequence[str], path: Path,
+               output: str = "rms_e") -> Path:  # fmt: skip
+    """Sobol S1 and ST of ``output`` with their 95 % intervals per controller."""
+    fig = _figure(5.2 * len(controllers), 4.6)
+    for ax, c in zip(np.atleast_1d(fig.subplots(1, len(controllers))), controllers, strict=True):
+        table = result[c][output]
+        if "constant" in table:
+            ax.text(0.5, 0.5, f"{output} constant ({table['constant']:g})", ha="center",
+                    transform=ax.transAxes)  # fmt: skip
+            ax.set_title(f"Sobol, {c}")
+            continue
+        keys = result[c]["factors"]
+        x = np.arange(len(keys))
+        for shift, name, colour in ((-0.2, "S1", "tab:blue"), (0.2, "ST", "tab:orange")):
+            val = [table[k][name] or 0.0 for k in keys]
+            err = [table[k][f"{name}_conf"] or 0.0 for k in keys]
+            ax.bar(x + shift, val, 0.4, yerr=err, color=colour, label=name, capsize=2)
+        ax.set_xticks(x, [_short(k) for k in keys], rotation=60, ha="right", fontsize=7)
+        ax.set_ylabel(f"Sobol index ({output})")
+        ax.set_title(f"Sobol, {c}")
+        ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def plot_robustness(result: Mapping[str, Any], controllers: Sequence[str], path: Path) -> Path:
+    """Per controller, the distribution of the compensation ratio over the box's samples
+    (empirical CDF) with its nominal value and stable fraction."""
+    fig = _figure(7.0, 4.2)
+    ax = fig.subplots()
+    colours = _colours(list(controllers))
+    for c in controllers:
+        ratio = np.sort(np.asarray(result[c]["samples"]["ratio"]))
+        frac = result[c]["stable_fraction"]
+        ax.step(ratio, np.arange(1, ratio.size + 1) / ratio.size, where="post",
+                color=colours[c], label=f"{c}: {100 * frac:.0f} % stable")  # fmt: skip
+        ax.axvline(result[c]["nominal"]["ratio"], color=colours[c], ls=":", lw=1)
+    ax.set_xlabel("compensation ratio (1 − RMS‖e‖ / RMS‖e_passive‖)")
+    ax.set_ylabel("fraction of sampled plants at or below")
+    ax.set_title(f"{result['samples']} plants of the {result['box']} box (dotted: nominal)")
+    ax.set_xlim(max(-0.1, min(float(np.min(result[c]["samples"]["ratio"]))
+                              for c in controllers) - 0.02), 1.0)  # fmt: skip
+    ax.legend(fontsize=8, loc="upper left")
+    return _save(fig, path)

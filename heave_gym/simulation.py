@@ -10,6 +10,7 @@ other environments share the batch (a batch of N gives the same numbers as N bat
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -20,7 +21,7 @@ from heave_gym.controller import N_RES, global_tool_position
 from heave_gym.controllers import Controller, Selection, Start, handles, resolve
 from heave_gym.kinematics import MECH
 from heave_gym.plant import Plant
-from heave_gym.randomize import Draw, apply_draw, draw
+from heave_gym.randomize import Draw, apply_draw, box_overrides, draw, plant_rows, plausible_box
 from heave_gym.sensors import N_Y, SS, S, Y, init_sensor_state, pack_sensors, rng_pointers
 from heave_gym.waves import BaseMotion, make_base_motion, make_stream
 
@@ -130,6 +131,16 @@ class Simulation:
         self.fp, self.fs = fp, fs
         self._bundle()
 
+    def _fit_latency(self, slots: int) -> None:
+        """Room for an MRU latency ring of ``slots`` slots in every environment's sensor
+        state (a plant drawn with a longer latency than the rows it was built with)."""
+        if SS.RING + 4 * slots <= self.ss.shape[1]:
+            return
+        ss = np.zeros((self.n_envs, SS.RING + 4 * slots))
+        ss[:, : self.ss.shape[1]] = self.ss
+        self.ss = ss
+        self._bundle()
+
     def __getstate__(self) -> dict:
         """The controller travels as its name (its layouts hold functions, its step compiled
         code), resolved again on the other side."""
@@ -181,6 +192,7 @@ class Simulation:
         episode_faults = list(episode_faults)
         faults.check_plant(episode_faults, self.plant.mech[env], self.plant.hyd[env], self.config)
         self._fit_faults(len(episode_faults), faults.ring_slots(episode_faults))
+        self._fit_latency(int(self.sp[env, S.LATENCY]) + 1)
         self.motions[env] = motion
         self._rngs[env] = rng  # kept alive: the kernel draws through its pointers
         self._rng_pointers[env] = rng_pointers(rng)
@@ -270,24 +282,31 @@ def start_episode(
     env: int,
     seed: int,
     preset: str | None = None,
-    randomize: bool = False,
+    randomize: bool | str = False,
     episode_faults: Sequence[dict | faults.Fault] | None = None,
-) -> Draw | None:
+) -> Draw | dict[str, Any] | None:
     """Start environment ``env`` of ``sim`` on episode ``seed``: its waves (sea state
-    ``preset``, default ``waves.preset``), its sensor noise, with ``randomize`` its plant
-    and sensor parameters drawn from ``env.randomize`` (else the nominal ones), and its
-    faults: ``episode_faults`` (fault mappings) or else the parameter file's
+    ``preset``, default ``waves.preset``), its sensor noise, its plant and sensor parameters
+    (``randomize``: False the nominal ones, True drawn from ``env.randomize``, "plausible"
+    every leaf of the plausible box drawn from its range, :mod:`heave_gym.randomize`), and
+    its faults: ``episode_faults`` (fault mappings) or else the parameter file's
     ``faults.schedule`` and ``faults.random`` draws (:func:`heave_gym.faults.episode_faults`).
-    Returns the draw, if any. The plant rows start from the ones the simulation was built
-    with (``plant_mech``, ``plant_hyd``, ``sp``; the configuration's by default). The env,
-    the vectorized env and the evaluation all start episodes here. A bad fault changes
-    nothing (ConfigError naming it).
+    Returns the draw, if any (a :class:`~heave_gym.randomize.Draw`, or the plausible box's
+    leaf values). The plant rows start from the ones the simulation was built with
+    (``plant_mech``, ``plant_hyd``, ``sp``; the configuration's by default; a plausible draw
+    replaces them). The env, the vectorized env and the evaluation all start episodes here.
+    A bad fault changes nothing (ConfigError naming it).
     """
     waves, sensors, rand = episode_rngs(seed)
     motion = make_base_motion(sim.config, waves, preset)  # may refuse: before any change
     chosen = faults.episode_faults(sim.config, fault_rng(seed), episode_faults)
-    d = draw(sim.config, rand) if randomize else None
-    if d is not None:
+    d: Draw | dict[str, Any] | None = None
+    if randomize == "plausible":
+        box = plausible_box(sim.config)
+        d = box_overrides(box, rand.random(len(box)))
+        mech, hyd, sp = plant_rows(sim.config, d)
+    elif randomize:
+        d = draw(sim.config, rand)
         mech, hyd, sp = apply_draw(d, sim.base_mech[env], sim.base_hyd[env], sim.base_sp[env])
     else:
         mech, hyd, sp = sim.base_mech[env], sim.base_hyd[env], sim.base_sp[env]

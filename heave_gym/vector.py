@@ -60,7 +60,7 @@ class HeaveCompVectorEnv(gym.vector.VectorEnv):
         residual_scale: float | Sequence[float] | None = None,
         classical: bool | None = None,
         sea_state: str | Sequence[str] | None = None,
-        randomize: bool | None = None,
+        randomize: bool | str | None = None,
         controller: str | Controller = "classical",
         render_mode: str | None = None,
         **overrides: Any,

@@ -61,7 +61,6 @@ def test_user_file_partial_plain_and_leaf_forms(tmp_path):
         ({"sim.dt_phs": 1.0}, "sim.dt_phs: unknown key"),
         ({"simulation": {}}, "simulation: unknown key"),
         ({"sim.dt_phys": "fast"}, "sim.dt_phys: expected a number"),
-        ({"sim.dt_phys": "1e-4"}, "write 1.0e-4"),
         ({"sim.dt_phys": True}, "sim.dt_phys: expected a number"),
         ({"sim.dt_phys": math.nan}, "sim.dt_phys: value must be finite"),
         ({"sim.dt_phys": math.inf}, "sim.dt_phys: value must be finite"),

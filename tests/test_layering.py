@@ -16,7 +16,7 @@ COMPILED_MAY_IMPORT = {"_jit", "layout", "kinematics", "dynamics", "hydraulics",
                        "faults", "controllers", "controller", "enhanced", "supervisor", "core",
                        "task", "config", "waves"}  # fmt: skip
 TOOLS = {"metrics", "evaluation", "results", "executors", "benchmark", "fault_matrix", "rl",
-         "plots", "io", "cli"}  # fmt: skip
+         "sensitivity", "plots", "io", "cli"}  # fmt: skip
 ROOT = PACKAGE.parent
 BELOW_TOOLS = {"env", "vector", "sb3", "render", "plant", "simulation", "batch", "randomize"}
 

@@ -47,6 +47,9 @@ SMALL = {
     "heave-gym faults --kinds": "--seeds 1 --duration 8 --onset 6 --fault-duration 1",
     "heave-gym sweep agents/campaigns/residual.yaml --list": "",
     "python scripts/bench_cluster.py": "--repeats 1 --seeds 1 --duration 6",
+    "heave-gym sensitivity": "--trajectories 1 --sobol-factors 2 --sobol-samples 2 --seeds 1 "
+    "--duration 8",
+    "heave-gym robustness": "--samples 3 --seeds 1 --duration 8",
 }
 
 #: commands that regenerate committed results with their ``--out``: run as written (the
@@ -98,6 +101,12 @@ NOT_RUN = {
     "heave-gym sweep agents/campaigns/residual.yaml --address HEAD:6379 --storage /shared/tune": (
         "needs a cluster at HEAD"),
     "ray stop": "stops every Ray node of the machine, another test's included",
+    "heave-gym sensitivity --out baselines/results/sensitivity": "25 min on 2 CPUs; "
+    "tests/test_sensitivity.py runs a small study through the same command and resumes it",
+    "heave-gym robustness --out baselines/results/robustness/plausible": "2 min; "
+    "tests/test_sensitivity.py maps both boxes small through the same command",
+    "heave-gym robustness --box randomization --out baselines/results/robustness/"
+    "randomization": "2 min; tests/test_sensitivity.py maps both boxes small",
     "heave-gym evaluate --model agents/models/sac_residual_enhanced/best_model.zip "
     "--controllers classical --out agents/models/sac_residual_enhanced/evaluation": "2 min; "
     "the committed agent's evaluations run the same code",

@@ -7,6 +7,8 @@ Commands:
                  waves: table, JSON and plots (the main job).
     operability  compensation ratio and joint margin over a grid of Hs × T1 (weather window).
     faults       the fault matrix: each fault kind at two levels, per controller and agent.
+    sensitivity  which assumed plant parameters matter: tornado, Morris and Sobol indices.
+    robustness   the controllers over random plants of the plausible or randomisation box.
     train        a residual RL agent (SAC, TD3, PPO) on top of the classical controller.
     evaluate     a trained agent beside the classical controller, pure RL and passive.
     sweep        a training campaign: a grid of trainings as Ray Tune trials.
@@ -23,13 +25,22 @@ import sys
 from collections.abc import Sequence
 
 from heave_gym import __version__
-from heave_gym.cli import benchmark, evaluate, faults, operability, seastates, sweep, train
+from heave_gym.cli import (
+    benchmark,
+    evaluate,
+    faults,
+    operability,
+    seastates,
+    sensitivity,
+    sweep,
+    train,
+)
 from heave_gym.cli.options import OneLineParser, UsageError, assignment
 from heave_gym.config import ConfigError
 
 __all__ = ["assignment", "build_parser", "main"]
 
-COMMANDS = (seastates, benchmark, operability, faults, train, evaluate, sweep)
+COMMANDS = (seastates, benchmark, operability, faults, sensitivity, train, evaluate, sweep)
 
 
 def build_parser() -> argparse.ArgumentParser:

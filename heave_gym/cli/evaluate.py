@@ -20,6 +20,7 @@ from heave_gym.cli.options import (
     writable,
 )
 from heave_gym.config import load_config
+from heave_gym.randomize import randomize_mode
 
 
 def add(sub: argparse._SubParsersAction) -> None:
@@ -46,8 +47,9 @@ def add(sub: argparse._SubParsersAction) -> None:
         default=Path("results/evaluate"),
         help="output folder (default results/evaluate)",
     )
-    p.add_argument("--randomize", choices=["on", "off"], default=None,
-                   help="domain randomisation (default: as trained)")  # fmt: skip
+    p.add_argument("--randomize", choices=["on", "off", "plausible"], default=None,
+                   help="domain randomisation: on (the env.randomize box), off or plausible "
+                   "(every plant leaf's plausible range) (default: as trained)")  # fmt: skip
     p.add_argument(
         "--controllers",
         type=controller_list,
@@ -66,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
     from heave_gym.rl import ModelError, evaluate
 
     checked_steps(make_config(None, {}), args.duration)
-    overrides = {} if args.randomize is None else {"randomize": args.randomize == "on"}
+    overrides = {} if args.randomize is None else {"randomize": randomize_mode(args.randomize)}
     out = args.out
     writable(out)  # before any model is loaded
     executor = executor_of(args)

@@ -133,7 +133,8 @@ def writable(out: Path) -> None:
                          f"({exc.strerror or exc})") from None  # fmt: skip
 
 
-def seeds_and_duration(p: argparse.ArgumentParser, seeds: int) -> None:
+def seeds_and_duration(p: argparse.ArgumentParser, seeds: int,
+                       duration: float | None = None) -> None:  # fmt: skip
     """``--seeds`` (held-out, the test split) and ``--duration``, for every evaluating command."""
     p.add_argument(
         "--seeds",
@@ -144,8 +145,9 @@ def seeds_and_duration(p: argparse.ArgumentParser, seeds: int) -> None:
     p.add_argument(
         "--duration",
         type=positive_float,
-        default=None,
-        help="episode length in s (default: sim.episode_duration)",
+        default=duration,
+        help="episode length in s (default: "
+        + (f"{duration:g} s)" if duration else "sim.episode_duration)"),
     )
 
 
@@ -162,8 +164,9 @@ def set_option(p: argparse.ArgumentParser) -> None:
     )
 
 
-def sweep_options(p: argparse.ArgumentParser, seeds: int, out: str) -> None:
-    seeds_and_duration(p, seeds)
+def sweep_options(p: argparse.ArgumentParser, seeds: int, out: str,
+                  duration: float | None = None) -> None:  # fmt: skip
+    seeds_and_duration(p, seeds, duration)
     set_option(p)
     p.add_argument(
         "--workers",
@@ -281,9 +284,11 @@ def env_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--randomize",
-        choices=["on", "off"],
+        choices=["on", "off", "plausible"],
         default=None,
-        help="domain randomisation (train default on; evaluate default as trained)",
+        help="domain randomisation: on (the env.randomize box), off, or plausible (every "
+        "plant leaf drawn from its plausible range) (train default on; evaluate default as "
+        "trained)",
     )
     p.add_argument(
         "--controller",

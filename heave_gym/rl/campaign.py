@@ -48,6 +48,7 @@ from heave_gym.config import ConfigError, load_config
 from heave_gym.evaluation import MAX_SEEDS, Episode, episode_steps, split_seeds
 from heave_gym.io import write_atomic, write_json
 from heave_gym.plots import plot_campaign_curves
+from heave_gym.randomize import randomize_mode
 from heave_gym.results import write_summary
 from heave_gym.rl.hyperparameters import ALGOS, load_hyperparams
 from heave_gym.rl.training import HYPERPARAMETERS
@@ -212,7 +213,7 @@ def env_kwargs_of(settings: Mapping[str, Any]) -> dict[str, Any]:
         kw["residual_mode"] = settings["residual_mode"]
     if settings["pure"]:
         kw["classical"] = False
-    kw["randomize"] = settings["randomize"] not in ("off", False)
+    kw["randomize"] = randomize_mode(settings["randomize"], "randomize")
     if settings["controller"]:
         kw["controller"] = settings["controller"]
     return kw | {"sea_state": list(settings["sea_states"])}
