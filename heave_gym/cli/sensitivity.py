@@ -19,6 +19,7 @@ from heave_gym.cli.options import (
     positive_int,
     progress_bar,
     recorded_command,
+    require,
     sweep_options,
 )
 from heave_gym.config import load_config
@@ -111,6 +112,7 @@ def run_sensitivity(args: argparse.Namespace) -> int:
     from heave_gym import plots
     from heave_gym.sensitivity import run_study, study_markdown
 
+    require("sensitivity", "SALib", why=" (the Morris and Sobol stages)")
     if args.sobol_samples & (args.sobol_samples - 1):
         raise UsageError(f"argument --sobol-samples: {args.sobol_samples} is not a power of two")
     study = _study(args)
