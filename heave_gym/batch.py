@@ -10,16 +10,16 @@ line of physics, control, observation, reward and seeding.
 from __future__ import annotations
 
 import numbers
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
 from heave_gym import core, faults
 from heave_gym._jit import compile_notice
-from heave_gym.config import Config
+from heave_gym.config import Config, ConfigError
 from heave_gym.controllers import Controller, Selection, resolve
-from heave_gym.randomize import check_ranges, plant_rows, randomize_mode
+from heave_gym.randomize import check_ranges, extreme_plants, plant_rows, randomize_mode
 from heave_gym.simulation import Simulation, start_episode
 from heave_gym.task import StepOutput, Task
 
@@ -56,9 +56,14 @@ class EnvBatch:
         (mechanics, hydraulics and sensors): one configuration for every environment or one
         per environment."""
         check_ranges(config)
+        if sea_state is not None and not isinstance(sea_state, str | Sequence):
+            raise ConfigError(f"sea_state: expected a preset name or a list of them, got "
+                              f"{type(sea_state).__name__} {sea_state!r}")  # fmt: skip
         states = [sea_state] if isinstance(sea_state, str) else list(sea_state or [])
+        presets = list(config.waves.presets)
         for name in states:
-            config.replace({"waves.preset": name})  # validates the name (ConfigError)
+            if not isinstance(name, str) or name not in presets:
+                raise ConfigError(f"sea_state: {name!r} is not one of {', '.join(presets)}")
         self.sea_states = states
         self.config = config
         mode = config.env.residual_mode if residual_mode is None else residual_mode
@@ -79,6 +84,10 @@ class EnvBatch:
                     for k, name in enumerate(("plant_mech", "plant_hyd", "sp"))}  # fmt: skip
         self.sim = Simulation(config, n_envs, cp=controller_rows, controller=controller,
                               notice=False, **rows)  # fmt: skip
+        sim = self.sim  # the parameter file's faults hold on every plant an episode can draw
+        envs = range(n_envs) if plant is not None else range(1)  # rows differ only if given
+        faults.check_plants(config, lambda: [p for e in envs for p in extreme_plants(
+            config, self.randomize, sim.base_mech[e], sim.base_hyd[e], sim.base_sp[e])])
         compile_notice("step" if n_envs == 1 else "threaded")  # what advance() calls
         self.sim.cp[:] = self.task.controller_rows(self.sim.cp, self.sim.controller)
         self._residual = self.task.residual_entries(self.sim.res)  # where the actions go
@@ -111,12 +120,17 @@ class EnvBatch:
         """Start a new episode in environment ``i``; its wave seed is ``options["wave_seed"]``
         or drawn from ``rng``. Returns the first observation (a copy) and the info."""
         options = self.check_options(options)
-        seed = options.get("wave_seed")
-        if seed is None:
-            seed = int(rng.integers(*DRAWN_SEEDS))
-        preset = options.get("sea_state") or self._pick_sea_state(rng)
-        draw = start_episode(self.sim, i, int(seed), preset, self.randomize,
-                             options.get("faults"))  # fmt: skip
+        before = rng.bit_generator.state  # a refused episode leaves the generator as it was
+        try:
+            seed = options.get("wave_seed")
+            if seed is None:
+                seed = int(rng.integers(*DRAWN_SEEDS))
+            preset = options.get("sea_state") or self._pick_sea_state(rng)
+            draw = start_episode(self.sim, i, int(seed), preset, self.randomize,
+                                 options.get("faults"))  # fmt: skip
+        except Exception:
+            rng.bit_generator.state = before
+            raise
         self.episode_seed[i] = int(seed)
         out = self.out
         out.prev[i], out.steps[i], out.time[i], out.tool_error[i] = 0.0, 0, 0.0, 0.0
@@ -143,8 +157,12 @@ class EnvBatch:
 
     def check_options(self, options: dict[str, Any] | None) -> dict[str, Any]:
         """``reset``'s options, checked before anything changes: a ValueError names the key."""
+        if options is not None and not isinstance(options, Mapping):
+            raise ValueError(f"options: expected a dict of {', '.join(OPTIONS)}, got "
+                             f"{type(options).__name__} {options!r:.60}")  # fmt: skip
         options = dict(options or {})
-        unknown = sorted(set(options) - set(OPTIONS))
+        unknown = sorted(repr(k) if not isinstance(k, str) else k
+                         for k in set(options) - set(OPTIONS))  # fmt: skip
         if unknown:
             raise ValueError(f"options: unknown keys {unknown}; known: {', '.join(OPTIONS)}")
         seed = options.get("wave_seed")

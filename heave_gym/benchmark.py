@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from heave_gym import __version__
+from heave_gym.batch import FAILURE
 from heave_gym.config import Config, load_config
 from heave_gym.controllers import own_sections, resolve, source_digest
 from heave_gym.evaluation import Episode, evaluate
@@ -132,7 +133,8 @@ def _shipment(config_path: str | None, policies: dict[str, dict[str, Any]]) -> d
     if policies:
         from heave_gym.rl.models import model_files
     return {"config": shipped(config_path) if config_path else None,
-            "policies": {name: (model_files(Path(spec["model"])), spec.get("env"))
+            "policies": {name: (model_files(Path(spec["model"])), spec.get("env"),
+                                bool(spec.get("trust")))
                          for name, spec in policies.items()}}  # fmt: skip
 
 
@@ -142,21 +144,21 @@ def _shipped_work(
     """:func:`_work` on a remote worker, its files written there from ``shipment``."""
     config = shipment["config"]
     config_path = str(materialize(config) / next(iter(config))) if config else None
-    policies = {name: {"model": str(materialize(files) / zip_name), "env": env}
-                for name, ((zip_name, files), env) in shipment["policies"].items()}  # fmt: skip
+    policies = {name: {"model": str(materialize(files) / zip_name), "env": env, "trust": trust}
+                for name, ((zip_name, files), env, trust) in shipment["policies"].items()}
     return _work(config_path, job, duration, traces, policies)
 
 
 def _policy(spec: dict[str, Any]) -> tuple[Callable[[np.ndarray], np.ndarray], dict[str, Any]]:
     """A trained agent's policy and its environment's arguments, from ``{"model": path,
-    "env": overrides of them}`` (the rl extra)."""
+    "env": overrides of them, "trust": load the pickled model in full}`` (the rl extra)."""
     from heave_gym.rl.models import load_model, trained_env_kwargs
     from heave_gym.rl.training import policy_fn
 
     path = Path(spec["model"])
     kwargs = trained_env_kwargs(path, spec.get("env"))
     kwargs.pop("sea_state", None)  # the episode's
-    return policy_fn(load_model(path)), kwargs
+    return policy_fn(load_model(path, trust=bool(spec.get("trust")))), kwargs
 
 
 def _chunks(runs: Sequence[Run], size: int) -> Iterable[tuple[Run, ...]]:
@@ -191,9 +193,9 @@ def run_sweep(
     ``plants`` maps a cell to plant overrides (the plant differs from the controller's model,
     :attr:`heave_gym.evaluation.Episode.plant`); its cells' runs are then batched across
     cells that share their overrides, ``chunk`` runs a work unit. A run whose episode fails
-    numerically is recorded with its metrics NaN (``null`` in its file) and ``"failed":
-    true``. ``tail`` (s): the metrics add ``rms_e_tail``, the RMS error over each episode's
-    last ``tail`` seconds."""
+    numerically is recorded with its metrics NaN (``null`` in its file) and its
+    ``"failure"`` named; the sweep goes on. ``tail`` (s): the metrics add ``rms_e_tail``,
+    the RMS error over each episode's last ``tail`` seconds."""
     policies, plants = policies or {}, plants or {}
     executor = executor or Local(workers)
     configs = _configs(config_path, cells)
@@ -225,7 +227,7 @@ def run_sweep(
             record = {"run": run.__dict__, "metrics": _json_metrics(metrics),
                       "digest": digests[run.key]}  # fmt: skip
             if not all(math.isfinite(v) for v in metrics.values()):
-                record["failed"] = True
+                record["failure"] = FAILURE  # the episode ended early: its metrics NaN
             if trace is not None:
                 write_atomic(_trace_path(out, run), lambda tmp, tr=trace: np.save(tmp, tr))
                 record["trace_sha256"] = _array_sha256(trace)  # the run owns its trace
@@ -364,6 +366,10 @@ def _load(out: Path, run: Run, want: str, metrics: frozenset[str]) -> dict[str, 
         return _damaged(path, "not a run record (no metrics)")
     if set(record["metrics"]) != metrics:
         return _damaged(path, "its metrics are not the sweep's")
+    bad = [k for k, v in record["metrics"].items()
+           if v is not None and (isinstance(v, bool) or not isinstance(v, int | float))]
+    if bad:
+        return _damaged(path, f"metric {bad[0]} is not a number")
     if record.get("digest") != want:
         return None
     record["metrics"] = {k: math.nan if v is None else v for k, v in record["metrics"].items()}

@@ -268,6 +268,12 @@ class _UniqueKeyLoader(yaml.SafeLoader):
         seen: set[Any] = set()
         for key_node, _ in node.value:
             key = self.construct_object(key_node, deep=deep)
+            try:
+                hash(key)
+            except TypeError:
+                line = key_node.start_mark.line + 1
+                raise ConfigError(f"line {line}: a key must be a plain value, not a "
+                                  f"{key_node.id}") from None  # fmt: skip
             if key in seen:
                 line = key_node.start_mark.line + 1
                 raise ConfigError(f"line {line}: key {key!r} given twice in one mapping")

@@ -41,7 +41,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from dataclasses import field as dataclass_field
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, NoReturn
 
 import numpy as np
 from numba import njit, types
@@ -244,9 +244,26 @@ _REGISTERED: dict[str, tuple[Controller, Mapping[str, Any]]] = {}
 def register(controller: Controller, name: str | None = None,
              overrides: Mapping[str, Any] | None = None) -> Controller:  # fmt: skip
     """Make ``controller`` selectable as ``name`` (default its own name), optionally with
-    parameter overrides (a variant); returns it."""
-    _REGISTERED[name or controller.name] = (controller, dict(overrides or {}))
+    parameter overrides (a variant); returns it. A name already taken by another controller
+    or variant is a ConfigError: a registered name always means the same controller (the
+    benchmark's ``classical`` row is the paper's, whatever else was loaded)."""
+    name = name or controller.name
+    entry = (controller, dict(overrides or {}))
+    taken = _REGISTERED.get(name)
+    if taken is not None and (taken[0] is not controller or taken[1] != entry[1]) and not (
+            _source(taken[0]) == _source(controller) and taken[1] == entry[1]):  # fmt: skip
+        raise ConfigError(f"controller {name!r}: the name is taken ({taken[0].name}"
+                          f"{', a variant' if taken[1] else ''}); register yours under "
+                          "another name")  # fmt: skip
+    _REGISTERED[name] = entry
     return controller
+
+
+def _source(controller: Controller) -> str:
+    """The file that defines a controller's step (one file imported twice, under two module
+    names, registers the same controller)."""
+    py = getattr(controller.step, "py_func", None)
+    return str(Path(py.__code__.co_filename).resolve()) if py is not None else repr(controller)
 
 
 def _builtin() -> None:
@@ -310,9 +327,9 @@ def _import(spec: str, module_name: str) -> Any:
             sys.modules[name] = module
             try:
                 loader.loader.exec_module(module)
-            except Exception:
+            except BaseException as exc:
                 del sys.modules[name]
-                raise
+                _import_failed(spec, module_name, exc)
         return sys.modules[name]
     try:
         return importlib.import_module(module_name)
@@ -321,11 +338,27 @@ def _import(spec: str, module_name: str) -> Any:
             raise ConfigError(
                 f"controller {spec!r}: cannot import {module_name!r} ({err})"
             ) from None
+    except Exception as exc:
+        _import_failed(spec, module_name, exc)
     sys.path.append(os.getcwd())
     try:
         return importlib.import_module(module_name)
     except ModuleNotFoundError as err:
         raise ConfigError(f"controller {spec!r}: cannot import {module_name!r} ({err})") from None
+    except Exception as exc:
+        _import_failed(spec, module_name, exc)
+
+
+def _import_failed(spec: str, module_name: str, exc: BaseException) -> NoReturn:
+    """One ConfigError line for a controller module that fails to import (a syntax error, an
+    exception it raises, a step numba cannot compile for :data:`SIGNATURE`)."""
+    if isinstance(exc, KeyboardInterrupt | SystemExit):
+        raise exc
+    if isinstance(exc, ConfigError):
+        raise ConfigError(f"controller {spec!r}: {exc}") from None
+    lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+    why = f"{type(exc).__name__}: {lines[0]}" if lines else type(exc).__name__
+    raise ConfigError(f"controller {spec!r}: importing {module_name} failed ({why:.300})") from None
 
 
 def source_digest(spec: str | Controller | Selection) -> str:

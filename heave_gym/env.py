@@ -13,7 +13,7 @@ import numpy as np
 from gymnasium.error import ResetNeeded
 
 from heave_gym.batch import FAILURE, EnvBatch
-from heave_gym.config import Config, load_config
+from heave_gym.config import Config, ConfigError, load_config
 from heave_gym.controllers import Controller
 
 __all__ = ["HeaveCompEnv", "make_config"]
@@ -25,6 +25,9 @@ def make_config(
     """A Config from a parameter-file path, a (nested or dotted) dict, a Config or None
     (the defaults), with ``overrides`` (dotted keys; ``__`` also separates levels) on top."""
     dotted = {key.replace("__", "."): value for key, value in overrides.items()}
+    if config is not None and not isinstance(config, str | Path | Mapping | Config):
+        raise ConfigError(f"config: expected a parameter file's path, a dict of parameters or "
+                          f"a Config, got {type(config).__name__} {config!r:.60}")  # fmt: skip
     if isinstance(config, Config):
         return config.replace(dotted) if dotted else config
     if isinstance(config, Mapping):

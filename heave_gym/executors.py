@@ -22,6 +22,7 @@ import fcntl
 import hashlib
 import multiprocessing
 import os
+import socket
 import tempfile
 import threading
 import time
@@ -31,7 +32,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-__all__ = ["Local", "RayTasks", "TaskStats", "compile_lock", "materialize", "shipped"]
+__all__ = ["Local", "RayTasks", "TaskStats", "check_address", "compile_lock", "materialize",
+           "shipped"]
 
 #: tries of a Ray task whose worker process died (killed, out of memory, node lost); an
 #: exception raised by the task itself is not retried (it would raise again)
@@ -141,6 +143,8 @@ class RayTasks:
         import logging
 
         address = self.address or os.environ.get("RAY_ADDRESS")
+        if address:
+            check_address(address)
         # "local": a new Ray on this machine, never one that happens to run here already
         local = {} if address else {"num_cpus": self.num_cpus, "include_dashboard": False}
         ray.init(address=address or "local", logging_level=logging.WARNING,
@@ -157,6 +161,29 @@ class RayTasks:
                 f"per task; {len(compiled)} task(s) compiled the kernels"
                 + (f" ({', '.join(f'{s.compiled:.0f} s' for s in compiled)})" if compiled
                    else ""))  # fmt: skip
+
+
+#: s: how long :func:`check_address` waits for a Ray head to answer
+CONNECT_TIMEOUT = 10.0
+
+
+def check_address(address: str, timeout: float = CONNECT_TIMEOUT) -> None:
+    """A ValueError naming ``address`` unless it is a Ray cluster's address that answers
+    within ``timeout`` seconds: ``HOST:PORT`` (or ``ray://HOST:PORT``) where something
+    accepts a connection, or ``auto`` (Ray's own look-up). Ray itself waits forever, with
+    warnings only, for a head that is not there."""
+    if address == "auto":
+        return
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ValueError(f"{address!r} is not a Ray address HOST:PORT (e.g. 10.0.0.1:6379), "
+                         "ray://HOST:PORT or auto")  # fmt: skip
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout):
+            pass
+    except OSError as exc:
+        why = "timed out" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc))
+        raise ValueError(f"{address}: no Ray head answers there ({why})") from None
 
 
 def _ray_task(stamp: str, fn: Callable[..., Any], *args: Any) -> tuple[Any, TaskStats]:

@@ -43,6 +43,15 @@ aligned):
 | ``friction`` | all, or cylinder 1-3 | 1 | Coulomb, Stribeck and viscous friction times m |
 | ``payload`` | (the tool point) | kg | payload mass changes by m (> 0 picked up, < 0 released) |
 
+Bounds (:data:`_CHECKS`, what the loop runs in reasonable time): payload ±100 kg, friction
+×0-10, leakage 0-1e-10 m³/(s·Pa), ``mru_bias`` and ``mru_drift`` ±10 channel units,
+``pressure_offset`` ±5e7 Pa, ``mru_noise`` 0-1000, ``encoder_jump`` ±65 536 counts,
+``potentiometer_noise`` 0-0.1 m, ``mru_latency`` 1-1000 ticks, the fractions within [0, 1];
+onsets and durations at most :data:`MAX_TIME` (1 h), at most :data:`MAX_FAULTS` (16) faults
+an episode. The parameter file's faults are checked when an environment is made, against
+every plant its randomisation can draw (:func:`check_plants`), not at the episode that draws
+them.
+
 Plant faults (the hydraulics and the load) change the plant, never the controller's nominal
 model. With ``sensors.clean`` the sensor faults still apply, to the exact readings.
 
@@ -63,7 +72,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections import namedtuple
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -91,6 +100,7 @@ __all__ = [
     "before_measure",
     "check_config",
     "check_plant",
+    "check_plants",
     "command",
     "draw",
     "episode_faults",
@@ -147,18 +157,28 @@ KINDS: dict[str, Kind] = {
 }  # fmt: skip
 #: the kinds' codes as constants the compiled code reads: ``K.MRU_FROZEN``, ...
 K = namedtuple("FaultCodes", [n.upper() for n in KINDS])(*(k.code for k in KINDS.values()))
-_CHECKS: dict[str, tuple[float, float, bool]] = {  # magnitude bounds: low, high, high included
+#: magnitude bounds (low, high, high included): what the loop can run in reasonable time
+#: (a 100 kg payload step or a 1e-10 m³/(s·Pa) leak takes a few physics steps a tick)
+_CHECKS: dict[str, tuple[float, float, bool]] = {
+    "mru_bias": (-10.0, 10.0, True),
+    "mru_drift": (-10.0, 10.0, True),
     "mru_latency": (1.0, 1000.0, True),
-    "mru_noise": (0.0, math.inf, False),
-    "potentiometer_noise": (0.0, math.inf, False),
+    "mru_noise": (0.0, 1000.0, True),
+    "encoder_jump": (-65536.0, 65536.0, True),
+    "potentiometer_noise": (0.0, 0.1, True),
+    "pressure_offset": (-5.0e7, 5.0e7, True),
     "valve_gain_loss": (0.0, 1.0, True),
     "valve_null_bias": (-1.0, 1.0, True),
     "spool_slow": (1e-3, 1.0, True),
     "supply_drop": (0.0, 1.0, False),
     "air_in_oil": (0.0, 1.0, False),
-    "leakage": (0.0, math.inf, False),
-    "friction": (0.0, math.inf, False),
+    "leakage": (0.0, 1.0e-10, True),
+    "friction": (0.0, 10.0, True),
+    "payload": (-100.0, 100.0, True),
 }
+_PLANT_KINDS = ("payload", "leakage", "friction")  # what check_plant checks
+MAX_FAULTS = 16  #: the most faults an episode has (its schedule or list, and random draws)
+MAX_TIME = 3600.0  #: s: the latest onset and the longest duration (the longest episode)
 
 FAULT = Layout("fault", "FP", "A fault (one row per fault slot of an environment)", [
     field("KIND", "1", "the kind's code (heave_gym.faults.KINDS; 0: an empty slot)"),
@@ -203,10 +223,29 @@ class Fault(NamedTuple):
 
 def _number(where: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ConfigError(f"{where}: expected a number, got {value!r}")
-    if not math.isfinite(float(value)):
-        raise ConfigError(f"{where}: expected a finite number, got {value!r}")
-    return float(value)
+        raise ConfigError(f"{where}: expected a number, got {_short(value)}")
+    try:
+        number = float(value)
+    except OverflowError:  # an int beyond the float range
+        number = math.inf
+    if not math.isfinite(number):
+        raise ConfigError(f"{where}: expected a finite number, got {_short(value)}")
+    return number
+
+
+def _short(value: Any) -> str:
+    """``value``'s repr, cut to a readable length."""
+    text = repr(value)
+    return text if len(text) <= 60 else f"{text[:40]}... ({len(text)} characters)"
+
+
+def _time(where: str, value: Any, positive: bool) -> float:
+    """An onset (>= 0) or a duration (> 0), at most :data:`MAX_TIME`, or ConfigError."""
+    t = _number(where, value)
+    if not (t > 0.0 if positive else t >= 0.0) or t > MAX_TIME:
+        what = "> 0 s (absent: permanent)" if positive else ">= 0 s"
+        raise ConfigError(f"{where}: expected {what} and at most {MAX_TIME:g} s, got {t:g}")
+    return t
 
 
 def parse(spec: Mapping[str, Any] | Fault, where: str = "fault") -> Fault:
@@ -215,23 +254,19 @@ def parse(spec: Mapping[str, Any] | Fault, where: str = "fault") -> Fault:
         spec = spec.as_dict()
     if not isinstance(spec, Mapping):
         raise ConfigError(f"{where}: expected a mapping {{kind, target, onset, duration, "
-                          f"magnitude}}, got {spec!r}")  # fmt: skip
-    unknown = sorted(set(spec) - set(Fault._fields))
+                          f"magnitude}}, got {_short(spec)}")  # fmt: skip
+    unknown = sorted(repr(k) for k in spec if not (isinstance(k, str) and k in Fault._fields))
     if unknown:
-        raise ConfigError(f"{where}: unknown fields {unknown}; known: {', '.join(Fault._fields)}")
+        raise ConfigError(f"{where}: unknown fields {', '.join(unknown)}; known: "
+                          f"{', '.join(Fault._fields)}")  # fmt: skip
     name = spec.get("kind")
-    if name not in KINDS:
-        raise ConfigError(f"{where}.kind: {name!r} is not one of {', '.join(KINDS)}")
+    if not isinstance(name, str) or name not in KINDS:
+        raise ConfigError(f"{where}.kind: {_short(name)} is not one of {', '.join(KINDS)}")
     target = _target(where, name, spec.get("target"))
-    onset = _number(f"{where}.onset", spec.get("onset", 0.0))
-    if onset < 0.0:
-        raise ConfigError(f"{where}.onset: expected >= 0 s, got {onset}")
+    onset = _time(f"{where}.onset", spec.get("onset", 0.0), positive=False)
     duration = spec.get("duration")
     if duration is not None:
-        duration = _number(f"{where}.duration", duration)
-        if duration <= 0.0:
-            raise ConfigError(f"{where}.duration: expected > 0 s (absent: permanent), "
-                              f"got {duration}")  # fmt: skip
+        duration = _time(f"{where}.duration", duration, positive=True)
     magnitude = spec.get("magnitude")
     if not KINDS[name].unit:
         if magnitude is not None:
@@ -250,9 +285,12 @@ def _target(where: str, name: str, given: Any) -> str | None:
         if given is not None:
             raise ConfigError(f"{where}.target: kind {name} takes no target, got {given!r}")
         return None
+    if (given is not None and not isinstance(given, str | int)) or isinstance(given, bool):
+        raise ConfigError(f"{where}.target: {_short(given)} is not one of {', '.join(targets)} "
+                          f"(kind {name})")  # fmt: skip
     target = ("all" if targets[0] == "all" else None) if given is None else str(given)
     if target not in targets:
-        raise ConfigError(f"{where}.target: {given!r} is not one of {', '.join(targets)} "
+        raise ConfigError(f"{where}.target: {_short(given)} is not one of {', '.join(targets)} "
                           f"(kind {name})")  # fmt: skip
     return target
 
@@ -304,6 +342,37 @@ def check_plant(
                 )
 
 
+def check_plants(
+    config: Config, plants: Callable[[], Sequence[tuple[np.ndarray, np.ndarray]]]
+) -> None:
+    """The parameter file's plant faults — its schedule's, and the random draws' extremes
+    (the largest release of payload, the most leakage and friction) — keep every plant of
+    ``plants()`` (rows (mech, hyd): the extremes the environment's randomisation can draw,
+    asked for only when there are plant faults) valid (:func:`check_plant`), or ConfigError
+    naming the parameter. Checked at ``make``, not at the episode that draws the fault."""
+    schedule = check_config(config)
+    r = config.faults.random
+    extremes: list[tuple[str, Fault]] = []
+    kinds = _kinds(r.kinds) if r.count else []
+    if "payload" in kinds:
+        extremes.append(("payload", Fault("payload", None, 0.0, None, r.magnitude.payload[0])))
+    for name in ("leakage", "friction"):
+        if name in kinds:
+            for target in KINDS[name].targets:
+                extremes.append((name, Fault(name, target, 0.0, None, r.magnitude[name][1])))
+    if not (extremes or any(f.kind in _PLANT_KINDS for f in schedule)):
+        return
+    for mech, hyd in plants():
+        check_plant(schedule, mech, hyd, config, "faults.schedule")
+        for name, f in extremes:
+            try:
+                check_plant([f], mech, hyd, config)
+            except ConfigError as exc:
+                why = str(exc).partition(": ")[2]
+                raise ConfigError(f"faults.random.magnitude.{name}: {why}, on a plant the "
+                                  "randomisation can draw") from None  # fmt: skip
+
+
 def draw(config: Config, rng: np.random.Generator) -> list[Fault]:
     """``faults.random.count`` faults drawn from ``rng``: each a kind of ``faults.random.kinds``
     (uniform), a target (uniform), an onset in ``faults.random.onset``, permanent with
@@ -351,6 +420,12 @@ def check_config(config: Config) -> list[Fault]:
     """The parameter file's ``faults.schedule``, checked, and its random draw's settings."""
     r = config.faults.random
     _kinds(r.kinds)
+    if len(config.faults.schedule) + r.count > MAX_FAULTS:
+        raise ConfigError(f"faults.schedule: {len(config.faults.schedule)} faults and "
+                          f"faults.random.count {r.count}: at most {MAX_FAULTS} an episode")
+    for key, positive in (("onset", False), ("duration", True)):
+        for end in r[key]:
+            _time(f"faults.random.{key}", end, positive)
     for key in ("onset", "duration"):
         low, high = r[key]
         if not 0.0 <= low <= high:
@@ -363,6 +438,7 @@ def check_config(config: Config) -> list[Fault]:
                 if value < 0.0:
                     raise ConfigError(f"faults.random.magnitude.{name}: the largest |m| of "
                                       f"{c} must be >= 0, got {value}")  # fmt: skip
+                _check_magnitude(f"faults.random.magnitude.{name} ({c})", name, value)
             continue
         if not values[0] <= values[1]:
             raise ConfigError(f"faults.random.magnitude.{name}: expected [low, high] with "
@@ -383,7 +459,9 @@ def episode_faults(
     ``rng`` (the episode's fault generator)."""
     if given is not None:
         if isinstance(given, Mapping | str) or not isinstance(given, Sequence):
-            raise ConfigError(f"{where}: expected a list of fault mappings, got {given!r}")
+            raise ConfigError(f"{where}: expected a list of fault mappings, got {_short(given)}")
+        if len(given) > MAX_FAULTS:
+            raise ConfigError(f"{where}: {len(given)} faults, at most {MAX_FAULTS} an episode")
         return [parse(s, f"{where}[{j}]") for j, s in enumerate(given)]
     return check_config(config) + draw(config, rng)
 

@@ -29,7 +29,8 @@ from heave_gym.plant import Plant
 from heave_gym.sensors import S, pack_sensors
 
 __all__ = ["BOXES", "Draw", "Factor", "apply_draw", "box_overrides", "check_plant_overrides",
-           "check_ranges", "draw", "plant_rows", "plausible_box", "randomize_mode"]
+           "check_ranges", "draw", "extreme_plants", "plant_rows", "plausible_box",
+           "randomize_mode"]
 
 #: the ``randomize`` argument's boxes: False none, True ``env.randomize``, "plausible" the
 #: parameter file's plausible ranges
@@ -157,3 +158,26 @@ def plant_rows(
     plant = config.replace(overrides) if overrides else config
     rows = Plant(plant, 1)
     return rows.mech[0], rows.hyd[0], pack_sensors(plant)
+
+
+def extreme_plants(
+    config: Config, mode: bool | str, mech: np.ndarray, hyd: np.ndarray, sp: np.ndarray
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The plant rows (mech, hyd) at the extremes a randomisation ``mode`` can draw, for the
+    checks that must hold on every drawn plant (:func:`heave_gym.faults.check_plants`):
+    the nominal rows ``mech``, ``hyd`` (``sp`` the sensors'); with True every corner of the
+    ``env.randomize`` box; with "plausible" each factor alone at either end, and all of
+    them at their lower ends and at their upper ends together."""
+    plants = [(mech, hyd)]
+    if mode == "plausible":
+        box = plausible_box(config)
+        for ends in ([0.0], [1.0]):
+            plants.append(plant_rows(config, box_overrides(box, ends * len(box)))[:2])
+            for f in box:
+                plants.append(plant_rows(config, {f.key: f.at(ends[0])})[:2])
+    elif mode:
+        r = config.env.randomize
+        for corner in np.ndindex(*(2,) * len(_RANGES)):
+            d = Draw(*(r[name][k] for name, k in zip(_RANGES, corner, strict=True)))
+            plants.append(apply_draw(d, mech, hyd, sp)[:2])
+    return plants

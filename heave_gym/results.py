@@ -38,7 +38,10 @@ class Run:
 
     @property
     def key(self) -> str:
+        """The run's file path under a sweep's ``runs/``: a controller's import path becomes
+        one folder name (no colon, no separator, so nothing climbs out of the folder)."""
         name = self.controller.replace(":", ".")  # an import path: no colon in a file name
+        name = name.replace("/", "_").replace("\\", "_")
         return f"{self.cell}/{self.preset}/{name}/seed_{self.seed:06d}"
 
 
@@ -68,6 +71,9 @@ def aggregate(
             for m, v in values.items():
                 mean, ci = mean_ci(v)
                 table[controller][m] = {"mean": mean, "ci": ci, "values": v}
+                failed = sum(1 for x in v if x is None or not math.isfinite(x))
+                if failed:  # episodes that failed numerically: NaN, counted
+                    table[controller][m]["failed"] = failed
         out[preset] = table
     return out
 
@@ -82,6 +88,8 @@ def cell_text(stat: dict[str, Any] | None, digits: int) -> str:
     """A table cell: mean ± CI of ``stat`` (from :func:`aggregate`) with ``digits``."""
     if stat is None:
         return "–"
+    if stat.get("failed"):
+        return f"failed {stat['failed']}/{len(stat['values'])}"
     ci = stat["ci"]
     half = "" if ci is None or not math.isfinite(ci) else f" ± {ci:.{digits}f}"
     return f"{stat['mean']:.{digits}f}{half}"

@@ -87,9 +87,13 @@ class Task:
         self.offset, self.size = MODES[mode]
         section = config.env.residual_scale if classical else config.env.pure_scale
         raw = section[mode] if scale is None else scale
-        s = np.broadcast_to(np.asarray(raw, dtype=np.float64), (self.size,)).copy()
+        try:
+            s = np.broadcast_to(np.asarray(raw, dtype=np.float64), (self.size,)).copy()
+        except (TypeError, ValueError):  # not numbers, or not one per action entry
+            s = np.full(self.size, np.nan)
         if not np.all(np.isfinite(s) & (s > 0.0)):
-            raise ValueError(f"residual_scale: expected positive finite values, got {raw!r}")
+            raise ValueError(f"residual_scale: expected a positive finite number or "
+                             f"{self.size} of them (residual_mode {mode!r}), got {raw!r:.60}")
         self.scale = s
         self.action_space = spaces.Box(-1.0, 1.0, (self.size,), np.float32)
         n_obs = len(observation_names(self.size))

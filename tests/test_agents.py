@@ -5,6 +5,7 @@ It checks the pipeline, not the performance (a few hundred steps).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import shutil
 from pathlib import Path
@@ -62,7 +63,7 @@ def test_saved_replay_buffers_hold_what_was_collected(trained: Path) -> None:
     saved = load_from_pkl(trained / "replay_buffer.pkl")
     assert saved.observations.shape[0] == saved.pos == saved.buffer_size < capacity
     assert saved.pos * 4 >= 300  # every transition of the 300 steps is there
-    model = rl.load_model(trained / "model.zip")
+    model = rl.load_model(trained / "model.zip", trust=True)  # the whole model: its buffer
     rl.models.load_replay_buffer(model, trained / "replay_buffer.pkl")
     buf = model.replay_buffer
     assert buf.buffer_size == buf.observations.shape[0] == capacity and buf.pos == saved.pos
@@ -93,7 +94,7 @@ def test_resume_keeps_the_replay_buffer(trained: Path, tmp_path: Path) -> None:
     assert main(["train", "--steps", "500", "--eval-freq", "1000", "--eval-seeds", "1",
                  "--no-progress", "--checkpoint-freq", "0", "--resume", str(ckpt),
                  "--out", str(out)]) == 0  # fmt: skip
-    model = rl.load_model(out / "model.zip")
+    model = rl.load_model(out / "model.zip", trust=True)
     model.load_replay_buffer(str(out / "replay_buffer.pkl"))
     assert model.num_timesteps >= 500
     rows = model.replay_buffer.size()  # one row per vector step of n_envs transitions
@@ -125,12 +126,15 @@ def test_bad_models_give_one_line_errors(trained: Path, tmp_path: Path, capsys) 
     meta = json.loads((trained / "model.json").read_text())
     meta["env_kwargs"]["residual_mode"] = "task_velocity"
     (other.parent / "model.json").write_text(json.dumps(meta))
-    cases = [(missing, "no such model file"), (corrupt, "not a stable-baselines3 model"),
+    assert main(["evaluate", "--model", str(missing), "--seeds", "1", "--duration", "6"]) == 2
+    (error,) = capsys.readouterr().err.strip().splitlines()  # refused before "loading"
+    assert str(missing) in error and "no such model file" in error, error
+    cases = [(corrupt, "not a stable-baselines3 model"),
              (other, "observation shape (29,) does not fit the env's (28,)")]  # fmt: skip
     for path, message in cases:
         assert main(["evaluate", "--model", str(path), "--seeds", "1", "--duration", "6"]) == 2
         said, error = capsys.readouterr().err.strip().splitlines()  # the files it loads, then
-        assert "load only files you trust" in said and str(path) in said
+        assert "weights only" in said and str(path) in said
         assert str(path) in error and message in error, error
 
 
@@ -141,3 +145,54 @@ def test_residual_mode_mismatch_with_equal_spaces(trained: Path) -> None:
     with pytest.raises(rl.ModelError, match="residual_mode='valve'"):
         rl.models.check_fit(trained / "model.zip", model, make_config(None, {}),
                          {"residual_mode": "joint_velocity"})  # fmt: skip
+
+
+class _Touch:
+    """Unpickling it creates a file: the code a crafted model file would run."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = str(path)
+
+    def __reduce__(self) -> tuple:
+        return (open, (self.path, "w"))
+
+
+def _crafted(trained: Path, tmp_path: Path, entry: str, payload: bytes) -> Path:
+    """The trained zip with ``entry`` replaced by ``payload`` (its model.json beside)."""
+    import zipfile
+
+    out = tmp_path / entry.replace(".", "_") / "model.zip"
+    out.parent.mkdir()
+    shutil.copy(trained / "model.json", out.parent / "model.json")
+    with zipfile.ZipFile(trained / "model.zip") as src, zipfile.ZipFile(out, "w") as dst:
+        for item in src.infolist():
+            dst.writestr(item, payload if item.filename == entry else src.read(item.filename))
+    return out
+
+
+def test_loading_a_crafted_model_runs_no_code_by_default(trained: Path, tmp_path: Path) -> None:
+    import base64
+    import pickle
+    import zipfile
+
+    with zipfile.ZipFile(trained / "model.zip") as archive:
+        data = json.loads(archive.read("data"))
+    marker = tmp_path / "code_ran"
+    evil = base64.b64encode(pickle.dumps(_Touch(marker))).decode()
+    data["observation_space"] = {":type:": "<class 'gymnasium.spaces.box.Box'>",
+                                 ":serialized:": evil}  # fmt: skip
+    crafted = _crafted(trained, tmp_path, "data", json.dumps(data).encode())
+    model = rl.load_model(crafted)
+    assert not marker.exists()
+    obs = np.random.default_rng(0).normal(size=(8, 29)).astype(np.float32)
+    saved = rl.load_model(trained / "model.zip", trust=True)
+    assert np.array_equal(model.predict(obs, deterministic=True)[0],
+                          saved.predict(obs, deterministic=True)[0])  # fmt: skip
+    with contextlib.suppress(rl.ModelError):  # what SB3 makes of the object it unpickled
+        rl.load_model(crafted, trust=True)
+    assert marker.exists()  # the opt-in does unpickle: the test can fail
+    marker.unlink()
+    weights = _crafted(trained, tmp_path, "policy.pth", pickle.dumps(_Touch(marker)))
+    with pytest.raises(rl.ModelError, match=r"policy\.pth is not plain weights"):
+        rl.load_model(weights)
+    assert not marker.exists()

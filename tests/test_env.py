@@ -73,7 +73,7 @@ def test_keyword_dict_and_path_overrides(tmp_path: Path) -> None:
     assert HeaveCompEnv(str(path)).dt == 0.05
     with pytest.raises(heave_gym.ConfigError, match=r"sim\.dt_agnet"):
         HeaveCompEnv(sim__dt_agnet=0.04)
-    with pytest.raises(heave_gym.ConfigError, match=r"waves\.preset"):
+    with pytest.raises(heave_gym.ConfigError, match=r"sea_state: 'hurricane' is not one of"):
         HeaveCompEnv(sea_state="hurricane")
     with pytest.raises(heave_gym.ConfigError, match=r"env\.residual_mode"):
         HeaveCompEnv(residual_mode="torque")

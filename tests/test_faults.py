@@ -337,9 +337,9 @@ def test_random_schedules_are_seeded_documented_and_leave_the_rest_alone() -> No
     ({"kind": "mru_zero", "onset": "soon"}, r"\[0\]\.onset: expected a number"),
     ({"kind": "mru_latency", "magnitude": 2.5}, r"\[0\]\.magnitude: kind mru_latency takes a"),
     ({"kind": "valve_gain_loss", "target": 1, "magnitude": 1.5}, r"\[0\]\.magnitude: 1.5 out of"),
-    ({"kind": "leakage", "target": 2, "magnitude": 1e-6}, r"\[0\]\.magnitude: 1e-06 \(leakage\)"
-     r" makes cylinder 2's chamber mode explicit-unstable at 1e-06 s"),
-    ({"kind": "mru_zero", "when": 3}, r"\[0\]: unknown fields \['when'\]"),
+    ({"kind": "leakage", "target": 2, "magnitude": 1e-6}, r"\[0\]\.magnitude: 1e-06 out of "
+     r"\[0\.0, 1e-10\] for kind leakage"),
+    ({"kind": "mru_zero", "when": 3}, r"\[0\]: unknown fields 'when'"),
 ])  # fmt: skip
 def test_a_bad_fault_names_its_field_and_changes_nothing(spec, message) -> None:
     env = gym.make("HeaveComp-v0")
@@ -350,9 +350,8 @@ def test_a_bad_fault_names_its_field_and_changes_nothing(spec, message) -> None:
 
 
 def test_a_bad_schedule_in_the_parameter_file_names_its_key() -> None:
-    env = gym.make("HeaveComp-v0", config={"faults.schedule": [{"kind": "mru_bias"}]})
-    with pytest.raises(ConfigError, match=r"faults\.schedule\[0\]\.target"):
-        env.reset(seed=0)
+    with pytest.raises(ConfigError, match=r"faults\.schedule\[0\]\.target"):  # at make
+        gym.make("HeaveComp-v0", config={"faults.schedule": [{"kind": "mru_bias"}]})
     with pytest.raises(ConfigError, match=r"faults\.schedule\[0\]: expected a mapping"):
         heave_gym.load_config(overrides={"faults.schedule": ["mru_zero"]})
 

@@ -306,7 +306,7 @@ def test_bad_model_files_give_one_line_errors(tmp_path, capsys) -> None:
     cases = [
         (foreign, "non-stable-baselines3"),
         (truncated, "not a stable-baselines3 model"),
-        (garbage, "cannot load as SAC"),
+        (garbage, "policy.pth is not plain weights"),
         (_model_copy(tmp_path, "td3", json.dumps({**meta, "algo": "td3"})), "metadata says td3"),
         (_model_copy(tmp_path, "null", "null"), "not a model's metadata"),
         (_model_copy(tmp_path, "list", "[]"), "not a model's metadata"),

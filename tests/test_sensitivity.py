@@ -233,7 +233,7 @@ def test_a_failed_run_is_recorded_and_read_back_as_nan(tmp_path: Path) -> None:
     run = Run("c", "moderate", "classical", 0)
     metrics = {"rms_e": math.nan, "min_margin": 0.4}
     record = {"run": run.__dict__, "metrics": benchmark._json_metrics(metrics), "digest": "d",
-              "failed": True}
+              "failure": "diverged"}
     path = tmp_path / "runs" / f"{run.key}.json"
     path.parent.mkdir(parents=True)
     path.write_text(json.dumps(record, allow_nan=False))

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from heave_gym.cli.options import (
+    UsageError,
     checked_steps,
     controller_list,
     executor_of,
@@ -17,6 +18,7 @@ from heave_gym.cli.options import (
     plural,
     require,
     seeds_and_duration,
+    trust_option,
     writable,
 )
 from heave_gym.config import load_config
@@ -58,6 +60,7 @@ def add(sub: argparse._SubParsersAction) -> None:
         "import paths module:Controller (the one it was trained on always runs)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    trust_option(p)
     executor_options(p)
     p.set_defaults(func=run)
 
@@ -72,14 +75,21 @@ def run(args: argparse.Namespace) -> int:
     out = args.out
     writable(out)  # before any model is loaded
     executor = executor_of(args)
-    models = " and ".join(str(m) for m in (args.model, args.pure_model) if m)
-    print(f"heave-gym evaluate: loading {models} (stable-baselines3 zips hold pickled objects, "
-          "which can run code: load only files you trust)", file=sys.stderr)  # fmt: skip
+    paths = [m for m in (args.model, args.pure_model) if m]
+    for path in paths:
+        if not path.is_file():
+            raise UsageError(f"argument --model: {path}: no such model file")
+    how = ("in full, unpickling its objects (--trust-model)" if args.trust_model
+           else "its policy's weights only")  # fmt: skip
+    replaced = " (replacing the results there)" if (out / "summary.json").exists() else ""
+    print(f"heave-gym evaluate: loading {' and '.join(map(str, paths))}, {how}; writing "
+          f"{out}/{replaced}", file=sys.stderr)  # fmt: skip
     try:
         summary = evaluate(args.model, out, presets=args.sea_states, n_seeds=args.seeds,
                            duration=args.duration, pure_path=args.pure_model,
                            env_overrides=overrides, controllers=args.controllers,
-                           progress=not args.no_progress, executor=executor)  # fmt: skip
+                           progress=not args.no_progress, executor=executor,
+                           trust=args.trust_model)  # fmt: skip
     except ModelError as exc:
         print(f"heave-gym evaluate: error: {exc}", file=sys.stderr)
         return 2

@@ -20,6 +20,7 @@ from heave_gym.cli.options import (
     recorded_command,
     require,
     sweep_options,
+    trust_option,
 )
 from heave_gym.config import load_config
 from heave_gym.evaluation import split_seeds
@@ -54,6 +55,7 @@ def add(sub: argparse._SubParsersAction) -> None:
         help="a trained residual agent's zip, its row NAME (default 'residual'); repeatable "
         "(needs the rl extra)",
     )  # fmt: skip
+    trust_option(p)
     p.add_argument(
         "--sea-state", default="moderate", choices=list(load_config().waves.presets),
         help="the sea state (default moderate)",
@@ -111,7 +113,8 @@ def run(args: argparse.Namespace) -> int:
         require("rl", "stable_baselines3", "torch")
         if not path.is_file():
             raise UsageError(f"argument --model: {path} is not a file")
-        policies[name] = {"model": str(path), "env": {"randomize": False}}
+        policies[name] = {"model": str(path), "env": {"randomize": False},
+                          "trust": args.trust_model}  # fmt: skip
     rows = list(dict.fromkeys([*args.controllers, *models, "passive"]))
     compile_notice(*ENV_ENTRIES)
     runs = [Run(c, preset, k, s) for c in cells for k in rows for s in seeds]

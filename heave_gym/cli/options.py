@@ -211,6 +211,15 @@ def executor_of(args: argparse.Namespace) -> Local | RayTasks:
             raise UsageError("argument --address: joins a Ray cluster; give --executor ray too")
         return Local(getattr(args, "workers", 1))
     require("ray", "ray", why=" (--executor ray)")
+    address = args.address or os.environ.get("RAY_ADDRESS")
+    if address:
+        from heave_gym.executors import check_address
+
+        try:
+            check_address(address)
+        except ValueError as exc:
+            where = "--address" if args.address else "RAY_ADDRESS"
+            raise UsageError(f"argument {where}: {exc}") from None
     return RayTasks(address=args.address, num_cpus=getattr(args, "workers", None))
 
 
@@ -317,3 +326,12 @@ def controller_list(text: str) -> list[str]:
     if not names:
         raise argparse.ArgumentTypeError("no controller named")
     return list(dict.fromkeys(names))
+
+
+def trust_option(p: argparse.ArgumentParser) -> None:
+    """``--trust-model``: load a model zip's pickled objects in full (by default only the
+    policy's weights are read, so a crafted file cannot run code)."""
+    p.add_argument("--trust-model", action="store_true",
+                   help="load the model zips in full with stable-baselines3, unpickling "
+                   "their objects (which can run code: only for files you trust); by default "
+                   "only the policy's weights are read, into a policy rebuilt from model.json")

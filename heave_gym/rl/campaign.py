@@ -33,19 +33,21 @@ import hashlib
 import itertools
 import json
 import os
+import re
 import shutil
 import sys
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
-from heave_gym.config import ConfigError, load_config
+from heave_gym.config import ConfigError, load_config, parse_yaml, read_text
+from heave_gym.controllers import resolve
 from heave_gym.evaluation import MAX_SEEDS, Episode, episode_steps, split_seeds
+from heave_gym.executors import check_address
 from heave_gym.io import write_atomic, write_json
 from heave_gym.plots import plot_campaign_curves
 from heave_gym.randomize import randomize_mode
@@ -99,16 +101,19 @@ def load_campaign(path: Path) -> Campaign:
     """Read and check a campaign file: every key, every trial's parameter overrides and
     hyperparameters (a :class:`CampaignError` naming the key path), before anything runs."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-        data = yaml.safe_load(text)
-    except OSError as exc:
-        raise CampaignError(f"{path}: cannot read ({exc.strerror or exc})") from None
-    except yaml.YAMLError as exc:
-        raise CampaignError(f"{path}: not valid YAML ({exc})") from None
+    try:  # UTF-8, YAML's safe loader, a key given twice refused (as in parameter files)
+        text = read_text(path, "the campaign file")
+        data = parse_yaml(text, str(path))
+    except ConfigError as exc:
+        raise CampaignError(str(exc)) from None
     if not isinstance(data, dict):
         raise CampaignError(f"{path}: expected a mapping with {', '.join(SECTIONS)}")
     _known(data, SECTIONS, "", path)
+    name = data.get("name")
+    if name is not None and not (isinstance(name, str) and _NAME.fullmatch(name)):
+        raise CampaignError(f"{path}: name: {name!r} must be a plain folder name (letters, "
+                            "digits, '.', '_', '-'; not '.' or '..'): it names the results' "
+                            "folder")  # fmt: skip
     train = _mapping(data.get("train", {}), "train", path)
     _known(train, SETTINGS, "train.", path, prefixes=True)
     algorithms = _mapping(data.get("algorithms", {}), "algorithms", path)
@@ -117,11 +122,11 @@ def load_campaign(path: Path) -> Campaign:
             raise CampaignError(f"{path}: algorithms.{algo}: not one of {', '.join(ALGOS)}")
         _known(_mapping(extra, f"algorithms.{algo}", path), SETTINGS, f"algorithms.{algo}.",
                path, prefixes=True)  # fmt: skip
-    grid = _mapping(data.get("grid", {}), "grid", path)
-    _known(grid, SETTINGS, "grid.", path, prefixes=True)
-    for key, values in grid.items():
-        if not isinstance(values, list) or not values:
-            raise CampaignError(f"{path}: grid.{key}: expected a non-empty list of values")
+    grid = _grid(data.get("grid", {}), path)
+    for where, node in (("train", train), *((f"algorithms.{a}", e) for a, e in
+                                            algorithms.items())):  # fmt: skip
+        for key, value in node.items():
+            _check_value(key, value, f"{where}.{key}", path)
     resources = _mapping(data.get("resources", {}), "resources", path)
     _known(resources, ("cpus",), "resources.", path)
     cpus = resources.get("cpus", 1)
@@ -133,9 +138,87 @@ def load_campaign(path: Path) -> Campaign:
     campaign = Campaign(str(data.get("name") or path.stem), train, algorithms,
                         {k: list(v) for k, v in grid.items()}, float(cpus), evaluate,
                         hashlib.sha256(text.encode()).hexdigest()[:16])  # fmt: skip
+    checked: dict[str, Any] = {}  # what the trials share, checked once
     for point in campaign.points():
-        _check_trial(campaign.settings(point), point, path)
+        _check_trial(campaign.settings(point), point, path, checked)
     return campaign
+
+
+#: the most trials of one campaign: its grid is checked and listed trial by trial
+MAX_TRIALS = 10_000
+_NAME = re.compile(r"(?!\.{1,2}$)[A-Za-z0-9._-]{1,100}")
+_INT = (int,)
+
+
+def _whole(lo: int, hi: int) -> Callable[[Any], bool]:
+    return lambda v: isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi
+
+
+#: each setting's check and what it expects (a trial's values, before anything runs)
+SCHEMA: dict[str, tuple[Callable[[Any], bool], str]] = {
+    "algo": (lambda v: v in ALGOS, f"one of {', '.join(ALGOS)}"),
+    "steps": (lambda v: v is None or _whole(1, 10**9)(v), "null or a whole number 1..1e9"),
+    "seed": (_whole(0, 2**32 - 1), "a whole number 0..2**32-1"),
+    "sea_states": (lambda v: isinstance(v, list) and bool(v) and all(isinstance(x, str)
+                                                                    for x in v),
+                   "a non-empty list of sea-state names"),
+    "eval_freq": (_whole(1, 10**9), "a whole number >= 1"),
+    "eval_seeds": (_whole(1, MAX_SEEDS), f"a whole number 1..{MAX_SEEDS}"),
+    "warmup": (_whole(0, 10**9), "a whole number >= 0"),
+    "checkpoint_freq": (_whole(0, 10**9), "a whole number >= 0 (0: none)"),
+    "residual_mode": (lambda v: v in (None, "valve", "joint_velocity", "task_velocity"),
+                      "null, valve, joint_velocity or task_velocity"),
+    "pure": (lambda v: isinstance(v, bool), "true or false"),
+    "randomize": (lambda v: v in ("on", "off", "plausible") or isinstance(v, bool),
+                  "on, off, plausible, true or false"),
+    "controller": (lambda v: v is None or (isinstance(v, str) and bool(v)),
+                   "null or a controller's name or import path"),
+    "config": (lambda v: v is None or (isinstance(v, str) and bool(v)),
+               "null or a parameter file's path"),
+}  # fmt: skip
+
+
+def _plain_value(value: Any) -> bool:
+    """A value a hyperparameter or a parameter override may take in a campaign file: a
+    number, a string, true/false, null, or a list of those (a mapping is a string there:
+    ``policy_kwargs: "dict(net_arch=[64, 64])"``)."""
+    scalar = (int, float, str, bool, type(None))
+    return isinstance(value, scalar) or (
+        isinstance(value, list) and all(isinstance(v, scalar) for v in value))
+
+
+def _check_value(key: str, value: Any, where: str, path: Path) -> None:
+    """CampaignError naming ``where`` unless ``value`` fits the setting ``key``."""
+    if str(key).startswith(("hp.", "set.")):
+        if not _plain_value(value):
+            raise CampaignError(f"{path}: {where}: {value!r} is not a number, a string, true/"
+                                "false, null or a list of those")  # fmt: skip
+        return
+    ok, expected = SCHEMA[key]
+    try:
+        good = ok(value)
+    except TypeError:  # an unhashable value where a choice is expected
+        good = False
+    if not good:
+        raise CampaignError(f"{path}: {where}: expected {expected}, got {value!r}")
+
+
+def _grid(node: Any, path: Path) -> dict[str, list[Any]]:
+    """The ``grid`` section checked: known keys, each a non-empty list of values that fit
+    the setting, and at most :data:`MAX_TRIALS` points."""
+    grid = _mapping(node, "grid", path)
+    _known(grid, SETTINGS, "grid.", path, prefixes=True)
+    trials = 1
+    for key, values in grid.items():
+        if not isinstance(values, list) or not values:
+            raise CampaignError(f"{path}: grid.{key}: expected a non-empty list of values")
+        for j, value in enumerate(values):
+            _check_value(key, value, f"grid.{key}[{j}]", path)
+        trials *= len(values)
+    if trials > MAX_TRIALS:
+        raise CampaignError(f"{path}: grid: {trials} trials, more than {MAX_TRIALS} in one "
+                            "campaign (split it)")  # fmt: skip
+    return grid
 
 
 def _check_evaluate(evaluate: Mapping[str, Any], path: Path) -> None:
@@ -145,7 +228,8 @@ def _check_evaluate(evaluate: Mapping[str, Any], path: Path) -> None:
     if not isinstance(seeds, int) or isinstance(seeds, bool) or not 1 <= seeds <= MAX_SEEDS:
         raise CampaignError(f"{path}: evaluate.seeds: expected 1..{MAX_SEEDS}, got {seeds!r}")
     known = list(load_config().waves.presets)
-    if not isinstance(presets, list) or not presets or not set(presets) <= set(known):
+    if not (isinstance(presets, list) and presets
+            and all(isinstance(p, str) and p in known for p in presets)):  # fmt: skip
         raise CampaignError(f"{path}: evaluate.sea_states {presets!r}: expected a list of "
                             f"{', '.join(known)}")  # fmt: skip
     try:
@@ -172,28 +256,44 @@ def _known(
                             f"{', '.join(names)}{extra})")  # fmt: skip
 
 
-def _check_trial(settings: dict[str, Any], point: Mapping[str, Any], path: Path) -> None:
-    """CampaignError naming the trial when its settings cannot train."""
+def _check_trial(
+    settings: dict[str, Any], point: Mapping[str, Any], path: Path, checked: dict[str, Any]
+) -> None:
+    """CampaignError naming the trial when its settings cannot train; ``checked`` keeps
+    what trials share (parameter files, hyperparameter files, controllers) across calls."""
     name = trial_label(point) or "the trial"
     algo = settings["algo"]
-    if algo not in ALGOS:
-        raise CampaignError(f"{path}: {name}: algo {algo!r} is not one of {', '.join(ALGOS)}")
+    for key, value in settings.items():
+        if key in SCHEMA:
+            _check_value(key, value, f"{name}: {key}", path)
     if settings["warmup"] and algo == "ppo":
         raise CampaignError(f"{path}: {name}: warmup needs an off-policy algorithm (sac, td3); "
                             "set algorithms.ppo.warmup: 0")  # fmt: skip
-    presets = settings["sea_states"]
-    known = list(load_config().waves.presets)
-    if not isinstance(presets, list) or not presets or not set(presets) <= set(known):
-        raise CampaignError(f"{path}: {name}: sea_states {presets!r}: expected a list of "
-                            f"{', '.join(known)}")  # fmt: skip
     try:
-        load_config(settings["config"], overrides=overrides_of(settings) or None)
+        config = _cached(checked, ("config", settings["config"]),
+                         lambda: load_config(settings["config"]))  # fmt: skip
+        presets = settings["sea_states"]
+        if not set(presets) <= set(config.waves.presets):
+            raise CampaignError(f"{path}: {name}: sea_states {presets!r}: expected a list of "
+                                f"{', '.join(config.waves.presets)}")  # fmt: skip
+        overrides = overrides_of(settings)
+        if overrides:
+            config.replace(overrides)
+        if settings["controller"]:
+            _cached(checked, ("controller", settings["controller"]),
+                    lambda: resolve(settings["controller"]))  # fmt: skip
     except ConfigError as exc:
         raise CampaignError(f"{path}: {name}: {exc}") from None
-    hp = load_hyperparams(algo)
+    hp = _cached(checked, ("hp", algo), lambda: load_hyperparams(algo))
     for key in hyperparameters_of(settings):
         if key not in hp and key not in HYPERPARAMETERS:
             raise CampaignError(f"{path}: {name}: hp.{key} is not a hyperparameter of {algo}")
+
+
+def _cached(store: dict[Any, Any], key: Any, make: Callable[[], Any]) -> Any:
+    if key not in store:
+        store[key] = make()
+    return store[key]
 
 
 def overrides_of(settings: Mapping[str, Any]) -> dict[str, Any]:
@@ -380,6 +480,11 @@ def run_campaign(
     if "://" not in storage:  # a folder: Tune wants it absolute
         storage = str(Path(storage).resolve())
     address = address or os.environ.get("RAY_ADDRESS")
+    if address:
+        try:
+            check_address(address)
+        except ValueError as exc:
+            raise CampaignError(f"address: {exc}") from None
     _check_same_campaign(out, campaign)
     _quiet_ray()
     started = not ray.is_initialized()

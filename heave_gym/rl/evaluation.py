@@ -32,6 +32,7 @@ def evaluate(
     controllers: Sequence[str] = (),
     progress: bool = False,
     executor: Local | RayTasks | None = None,
+    trust: bool = False,
 ) -> dict[str, Any]:
     """The controller the agent was trained on (row ``classical`` for the paper's, else the
     controller's name), the residual agent, a pure-RL agent (``pure_path``), any other
@@ -39,14 +40,16 @@ def evaluate(
     state, with the benchmark's metrics (mean and 95 % CI); writes summary.json, summary.md
     and plots into ``out``. ``progress``: a bar of environment steps on stderr. ``executor``:
     a :class:`~heave_gym.executors.RayTasks` runs each sea state's agent as one Ray task
-    (default: all in this process); the numbers are the same."""
+    (default: all in this process); the numbers are the same. ``trust``: load the models'
+    pickled objects in full (:func:`heave_gym.rl.models.load_model`; by default only their
+    weights)."""
     from heave_gym import plots
     from heave_gym.env import make_config
 
     config = make_config(None, {})
     seeds = split_seeds("test", n_seeds)
     duration = config.sim.episode_duration if duration is None else duration
-    model = load_model(model_path)
+    model = load_model(model_path, trust=trust)
     kwargs = trained_env_kwargs(model_path, env_overrides)
     check_fit(model_path, model, config, kwargs)
     plant = {k: kwargs[k] for k in ("randomize",) if k in kwargs}  # the same plants for all
@@ -60,7 +63,7 @@ def evaluate(
         agents.setdefault(_row(name), (None, {**plant, "controller": name}))
     agents["passive"] = (None, {**plant, "controller": "passive"})
     if pure_path is not None:
-        pure = load_model(pure_path)
+        pure = load_model(pure_path, trust=trust)
         pure_kwargs = trained_env_kwargs(pure_path, env_overrides)
         check_fit(pure_path, pure, config, pure_kwargs)
         agents["pure_rl"] = (policy_fn(pure), pure_kwargs)
@@ -73,7 +76,7 @@ def evaluate(
     with bar:
         if executor is not None and executor.remote:
             files = {name: model_files(path) for name, path in models.items()}
-            calls = [(preset, name, files.get(name), agents[name][1], seeds, duration)
+            calls = [(preset, name, files.get(name), agents[name][1], seeds, duration, trust)
                      for preset in presets for name in agents]  # fmt: skip
             groups = executor.run(_remote_group, calls)
         else:
@@ -118,7 +121,7 @@ def _group(
 
 def _remote_group(
     preset: str, name: str, model: tuple[str, dict[str, bytes]] | None, kw: dict[str, Any],
-    seeds: list[int], duration: float,
+    seeds: list[int], duration: float, trust: bool = False,
 ) -> tuple[str, str, tuple[list[tuple[int, dict[str, float]]], np.ndarray]]:  # fmt: skip
     """:func:`_group` on a remote worker, the agent's model written there from ``model``."""
     from heave_gym.env import make_config
@@ -126,7 +129,7 @@ def _remote_group(
     policy = None
     if model is not None:
         zip_name, files = model
-        policy = policy_fn(load_model(materialize(files) / zip_name))
+        policy = policy_fn(load_model(materialize(files) / zip_name, trust=trust))
     return preset, name, _group(make_config(None, {}), preset, policy, kw, seeds, duration)
 
 

@@ -3,14 +3,16 @@ environment arguments, the spaces), its replay buffer, and the checks before a m
 
 from __future__ import annotations
 
+import io
 import json
+import warnings
 import zipfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from heave_gym.config import Config
+from heave_gym.config import Config, ConfigError
 from heave_gym.io import write_atomic
 from heave_gym.rl.hyperparameters import ALGOS, algorithm
 
@@ -114,9 +116,17 @@ def read_metadata(path: Path) -> dict[str, Any]:
     raise ModelError(f"{path}: no model.json beside it (the training's metadata)")
 
 
-def load_model(path: Path, *, algo_hint: str | None = None, env: Any = None) -> Any:
+def load_model(
+    path: Path, *, algo_hint: str | None = None, env: Any = None, trust: bool = False
+) -> Any:
     """Load a stable-baselines3 zip with a one-line :class:`ModelError` naming the file when it
-    is missing or corrupt."""
+    is missing, corrupt or does not fit its ``model.json``.
+
+    By default nothing in the zip is unpickled: the policy is rebuilt from ``model.json`` (the
+    algorithm, its hyperparameters, the spaces) and only its weights are read
+    (``policy.pth``, ``torch.load(..., weights_only=True)``), so a crafted file cannot run
+    code; the model predicts as the saved one and cannot be trained on. ``trust``: load the
+    whole pickled model with stable-baselines3 (resuming a training of one's own)."""
     path = Path(path)
     if not path.exists():
         raise ModelError(f"{path}: no such model file")
@@ -130,10 +140,86 @@ def load_model(path: Path, *, algo_hint: str | None = None, env: Any = None) -> 
         raise ModelError(f"{path}: a {saved or 'non-stable-baselines3'} model, its metadata "
                          f"says {algo}")  # fmt: skip
     try:
-        return algorithm(algo).load(str(path), env=env, device="cpu")
+        if trust:
+            return algorithm(algo).load(str(path), env=env, device="cpu")
+        return _rebuilt(path, algo, read_metadata(path))
+    except ModelError:
+        raise
     except Exception as exc:  # a damaged zip fails in torch, pickle or zipfile alike
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise ModelError(f"{path}: cannot load as {algo.upper()} ({first})") from None
+
+
+def _rebuilt(path: Path, algo: str, meta: dict[str, Any]) -> Any:
+    """The model of ``path`` rebuilt from its metadata with only the policy's weights read
+    from the zip (no unpickling: see :func:`load_model`)."""
+    import gymnasium as gym
+    import torch
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from heave_gym.rl.hyperparameters import constructor_kwargs
+
+    hp, obs, act = meta.get("hyperparams"), meta.get("observation_shape"), meta.get("action_shape")
+    if not (isinstance(hp, dict) and isinstance(obs, list) and isinstance(act, list)):
+        raise ModelError(f"{path}: its model.json lacks the hyperparameters or the spaces to "
+                         "rebuild the policy from (--trust-model loads the pickled model)")
+    spaces = (gym.spaces.Box(-np.inf, np.inf, tuple(obs), np.float32),
+              gym.spaces.Box(-1.0, 1.0, tuple(act), np.float32))  # fmt: skip
+    kw = constructor_kwargs(algo, hp, int(act[0]))
+    kw["policy_kwargs"] = _activations(kw.get("policy_kwargs") or {})
+    if "buffer_size" in kw or algo in ("sac", "td3"):
+        kw["buffer_size"] = 1  # predicts only: no replay buffer to allocate
+    env = DummyVecEnv([lambda: _spaces_env(*spaces)])
+    model = algorithm(algo)(hp.get("policy", "MlpPolicy"), env, device="cpu", **kw)
+    with zipfile.ZipFile(path) as archive:
+        blob = archive.read("policy.pth")
+    try:
+        with warnings.catch_warnings():  # torch's note on a crafted file's pickle protocol
+            warnings.simplefilter("ignore", UserWarning)
+            weights = torch.load(io.BytesIO(blob), map_location="cpu", weights_only=True)
+    except Exception as exc:  # pickle.UnpicklingError: something other than tensors
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise ModelError(f"{path}: policy.pth is not plain weights ({first:.200})") from None
+    try:
+        model.policy.load_state_dict(weights)
+    except (RuntimeError, TypeError, AttributeError) as exc:
+        first = str(exc).strip().splitlines()[0]
+        raise ModelError(f"{path}: its weights do not fit the policy its model.json describes "
+                         f"({first:.200})") from None
+    return model
+
+
+def _activations(policy_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """``policy_kwargs`` as recorded in model.json, activation functions (written as their
+    repr) back as torch classes of :data:`~heave_gym.rl.hyperparameters.ACTIVATIONS`."""
+    import torch
+
+    from heave_gym.rl.hyperparameters import ACTIVATIONS
+
+    out = dict(policy_kwargs)
+    for key, value in policy_kwargs.items():
+        if isinstance(value, str) and value.startswith("<class 'torch.nn."):
+            name = value.rstrip("'>").rpartition(".")[2]
+            if name not in ACTIVATIONS:
+                raise ModelError(f"policy_kwargs.{key}: {value} is not one of {ACTIVATIONS}")
+            out[key] = getattr(torch.nn, name)
+    return out
+
+
+def _spaces_env(observation_space: Any, action_space: Any) -> Any:
+    """A stand-in environment that has only the spaces (the rebuilt model never steps it)."""
+    import gymnasium as gym
+
+    class Spaces(gym.Env):
+        def reset(self, *, seed: int | None = None, options: Any = None) -> tuple:
+            return np.zeros(self.observation_space.shape, np.float32), {}
+
+        def step(self, action: Any) -> tuple:
+            raise RuntimeError("a model loaded without --trust-model predicts only")
+
+    env = Spaces()
+    env.observation_space, env.action_space = observation_space, action_space
+    return env
 
 
 _POLICY_MODULES = {"stable_baselines3.sac.policies": "sac", "stable_baselines3.td3.policies":
@@ -163,7 +249,11 @@ def check_fit(path: Path, model: Any, config: Config, env_kwargs: dict[str, Any]
             raise ModelError(f"{path}: trained with {key}={trained[key]!r}, asked for "
                              f"{key}={env_kwargs[key]!r}")  # fmt: skip
 
-    batch = EnvBatch(config, 1, **{k: v for k, v in env_kwargs.items() if k in ENV_ARGS})
+    try:
+        batch = EnvBatch(config, 1, **{k: v for k, v in env_kwargs.items() if k in ENV_ARGS})
+    except (ConfigError, ValueError) as exc:
+        raise ModelError(f"{path}: its environment arguments (model.json's env_kwargs, with "
+                         f"the command's) do not make an environment: {exc}") from None
     task = batch.task
     if model.observation_space.shape != task.observation_space.shape:
         raise ModelError(

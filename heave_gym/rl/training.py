@@ -255,7 +255,7 @@ def train(
     env.seed(seed)
     cls = algorithm(algo)
     if resume is not None:
-        model = load_model(resume, algo_hint=algo, env=env)
+        model = load_model(resume, algo_hint=algo, env=env, trust=True)  # one's own checkpoint
         buffer = replay_buffer_of(resume)
         if hasattr(model, "replay_buffer"):
             if buffer is None:
