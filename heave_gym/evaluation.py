@@ -120,7 +120,8 @@ class Recorder:
     :data:`~heave_gym.controllers.ALARM_REPORT` in its state, which adds
     :func:`heave_gym.metrics.alarm_metrics` (the time of the last alarm raised within an agent
     step stands for all raised in it). ``tail`` (s): the metrics add ``rms_e_tail``, the RMS
-    of ‖e‖ (mm) over the episode's last ``tail`` seconds (how its error ends)."""
+    of ‖e‖ (mm) over the episode's last ``tail`` seconds after the ramp-in (how its error
+    ends)."""
 
     def __init__(
         self, config: Config, n: int, n_steps: int, ticks: int, keep_trace: bool,
@@ -143,7 +144,9 @@ class Recorder:
         self.alarm, self.raised = alarms, np.zeros(n)
         self.alarm_times: list[list[float]] = [[] for _ in range(n)]
         self.duration = n_steps * ticks * self.dt_ctrl
-        self.tail = None if tail is None else self.t > self.duration - tail + 1e-12
+        # the last ``tail`` s, after the ramp-in (the whole measured window when shorter)
+        self.tail = None if tail is None else self.t > max(self.duration - tail,
+                                                           self.ramp) + 1e-12  # fmt: skip
 
     def record(self, k: int, log: np.ndarray, sim: Simulation) -> None:
         """Agent step ``k``'s tick log (N, ticks, N_LOG) and the state after it."""

@@ -14,8 +14,8 @@ Per sample and controller the outputs are means over the seeds of
   factor of error: the few plants where a controller fails do not drown the rest);
 - ``ratio``: the compensation ratio 1 − RMS‖e‖ / RMS‖e_passive‖;
 - ``stable``: the fraction of seeds whose episode is stable: it did not fail numerically and
-  the RMS of its error over the last :data:`TAIL` seconds stays below :data:`UNSTABLE` times
-  the passive case's over the same seconds.
+  the RMS of its error over the last :data:`TAIL` seconds (after the ramp-in) stays below
+  :data:`UNSTABLE` times the passive case's over the same seconds.
 
 A failed episode counts as no compensation (its error the passive one's, ratio 0).
 
@@ -314,7 +314,7 @@ def study_markdown(summary: dict[str, Any], top: int = 12) -> str:
     cs, seeds = summary["controllers"], len(summary["seeds"])
     st = summary["stability"]
     lines = [f"Sensitivity over the plausible box ({len(summary['factors'])} factors), "
-             f"{summary['sea_state']} sea, {seeds} held-out seeds, {summary['duration']:g} s "
+             f"{summary['sea_state']} sea, {_seeds(seeds)}, {summary['duration']:g} s "
              f"episodes; the controllers keep their nominal model. Unstable: failed, or the "
              f"error's RMS over the last {st['tail_s']:g} s above {st['fraction_of_passive']:g}"
              " of the passive case's.", ""]  # fmt: skip
@@ -370,6 +370,10 @@ def study_markdown(summary: dict[str, Any], top: int = 12) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _seeds(n: int) -> str:
+    return f"{n} held-out seed{'' if n == 1 else 's'}"
+
+
 def _value(v: Any) -> str:
     if isinstance(v, list):
         return "[" + ", ".join(f"{x:.3g}" for x in v) + "]"
@@ -380,7 +384,7 @@ def robustness_markdown(summary: dict[str, Any]) -> str:
     """The robustness map as a table: per controller, nominal and over the box."""
     cs = summary["controllers"]
     lines = [f"{summary['samples']} uniform random plants of the {summary['box']} box, "
-             f"{summary['sea_state']} sea, {len(summary['seeds'])} held-out seeds each, "
+             f"{summary['sea_state']} sea, {_seeds(len(summary['seeds']))} each, "
              f"{summary['duration']:g} s episodes; the controllers keep their nominal model.",
              "", "| controller | nominal ratio | stable plants | ratio median | ratio p5 | "
              "ratio worst | RMS‖e‖ median (mm) | RMS‖e‖ p95 (mm) |",
