@@ -143,7 +143,7 @@ class EnvBatch:
             "sea_state": preset or self.config.waves.preset,
         }
         if draw is not None:
-            info["randomization"] = draw if isinstance(draw, dict) else draw._asdict()
+            info["randomization"] = draw
         if self.sim.faults[i]:
             info["faults"] = [f.as_dict() for f in self.sim.faults[i]]
         return self.obs[i].copy(), info

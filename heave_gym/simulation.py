@@ -21,7 +21,7 @@ from heave_gym.controller import N_RES, global_tool_position
 from heave_gym.controllers import Controller, Selection, Start, handles, resolve
 from heave_gym.kinematics import MECH
 from heave_gym.plant import Plant
-from heave_gym.randomize import Draw, apply_draw, box_overrides, draw, plant_rows, plausible_box
+from heave_gym.randomize import apply_draw, box_overrides, draw, plant_rows, plausible_box
 from heave_gym.sensors import N_Y, SS, S, Y, init_sensor_state, pack_sensors, rng_pointers
 from heave_gym.waves import BaseMotion, make_base_motion, make_stream
 
@@ -284,30 +284,32 @@ def start_episode(
     preset: str | None = None,
     randomize: bool | str = False,
     episode_faults: Sequence[dict | faults.Fault] | None = None,
-) -> Draw | dict[str, Any] | None:
+) -> dict[str, Any] | None:
     """Start environment ``env`` of ``sim`` on episode ``seed``: its waves (sea state
     ``preset``, default ``waves.preset``), its sensor noise, its plant and sensor parameters
     (``randomize``: False the nominal ones, True drawn from ``env.randomize``, "plausible"
     every leaf of the plausible box drawn from its range, :mod:`heave_gym.randomize`), and
     its faults: ``episode_faults`` (fault mappings) or else the parameter file's
     ``faults.schedule`` and ``faults.random`` draws (:func:`heave_gym.faults.episode_faults`).
-    Returns the draw, if any (a :class:`~heave_gym.randomize.Draw`, or the plausible box's
-    leaf values). The plant rows start from the ones the simulation was built with
-    (``plant_mech``, ``plant_hyd``, ``sp``; the configuration's by default; a plausible draw
-    replaces them). The env, the vectorized env and the evaluation all start episodes here.
-    A bad fault changes nothing (ConfigError naming it).
+    Returns the draw, if any, as a dict: the :class:`~heave_gym.randomize.Draw`'s factors,
+    or the plausible box's leaf values. The plant rows start from the ones the simulation
+    was built with (``plant_mech``, ``plant_hyd``, ``sp``; the configuration's by default;
+    a plausible draw replaces them). The env, the vectorized env and the evaluation all start
+    episodes here. A bad fault changes nothing (ConfigError naming it).
     """
     waves, sensors, rand = episode_rngs(seed)
     motion = make_base_motion(sim.config, waves, preset)  # may refuse: before any change
     chosen = faults.episode_faults(sim.config, fault_rng(seed), episode_faults)
-    d: Draw | dict[str, Any] | None = None
+    d: dict[str, Any] | None = None
     if randomize == "plausible":
         box = plausible_box(sim.config)
         d = box_overrides(box, rand.random(len(box)))
         mech, hyd, sp = plant_rows(sim.config, d)
     elif randomize:
-        d = draw(sim.config, rand)
-        mech, hyd, sp = apply_draw(d, sim.base_mech[env], sim.base_hyd[env], sim.base_sp[env])
+        factors = draw(sim.config, rand)
+        d = factors._asdict()
+        mech, hyd, sp = apply_draw(factors, sim.base_mech[env], sim.base_hyd[env],
+                                   sim.base_sp[env])  # fmt: skip
     else:
         mech, hyd, sp = sim.base_mech[env], sim.base_hyd[env], sim.base_sp[env]
     faults.check_plant(chosen, mech, hyd, sim.config)

@@ -316,3 +316,20 @@ def test_the_readme_counts_the_ranged_leaves() -> None:
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
     count = re.search(r"(\d+) leaves\s+carry a range", readme)
     assert count and int(count.group(1)) == len(plausible_box(load_config()))
+
+
+def test_the_randomisation_box_as_overrides_is_the_box_the_envs_draw() -> None:
+    """The robustness map's randomisation box (plant overrides) and the envs' (factors on the
+    packed rows, :func:`heave_gym.randomize.apply_draw`) give the same plant rows."""
+    from heave_gym.randomize import Draw, apply_draw
+
+    config = load_config()
+    r = config.env.randomize
+    nominal = plant_rows(config, {})
+    for u in ([0.0] * 5, [1.0] * 5, [0.3, 0.9, 0.1, 0.6, 0.5]):
+        d = Draw(*(r[n][0] + x * (r[n][1] - r[n][0]) for n, x in zip(Draw._fields, u,
+                                                                       strict=True)))
+        drawn = apply_draw(d, *nominal)
+        for a, b in zip(plant_rows(config, randomization_overrides(config, u)), drawn,
+                        strict=True):  # fmt: skip
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=0.0)
