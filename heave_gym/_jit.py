@@ -1,16 +1,23 @@
-"""The numba decorators every compiled part of heave-gym uses.
+"""The numba decorators every compiled part of heave-gym uses, and how their cache is keyed.
 
 ``kernel``: small pure functions of the hot path, inlined into their callers at numba-IR level
 so that no call boundary is left inside the integrator's inner loop; ``error_model="numpy"``
 drops Python's division-by-zero checks (a zero division gives inf/nan, which the env's failure
-check catches). ``tick``: the once-per-controller-tick stages (sensors, controller, one tick
-of RK4 steps, the tick log), compiled as functions of their own and called: inlined, each use
-of an array argument of a function with loops or branches keeps an atomic reference-count
-increment and decrement that numba's pruning cannot pair, ~100 per tick (measured: 1988
-reference-count operations per 20-tick agent step inlined, 560 called; the closed loop 11 %
-faster). ``entry``: the compiled entry points called from Python. All cache to disk, so a
-fresh process compiles nothing twice; :func:`compile_notice` says so once when a process is
-about to compile them.
+check catches). IR-level inlining re-translates a kernel's whole call tree at every call site,
+which is most of a cold compile (numba's pass timings: 47 s of the physics tick's 96 s in the
+inliner, then lowering the inlined IR; the LLVM passes a few seconds). Compiling each kernel
+once and letting LLVM inline it (``forceinline=True``) gives the same numbers and a cold first
+step in about a quarter of the time, but steps 4-8 % slower (``scripts/bench_env.py
+--against``, one core, paired), so the kernels stay IR-inlined.
+
+``tick``: the once-per-controller-tick stages (sensors, controller, one tick of RK4 steps, the
+tick log), compiled as functions of their own and called: inlined, each use of an array
+argument of a function with loops or branches keeps an atomic reference-count increment and
+decrement that numba's pruning cannot pair, ~100 per tick (measured: 1988 reference-count
+operations per 20-tick agent step inlined, 560 called; the closed loop 11 % faster).
+``entry``: the compiled entry points called from Python. All cache to disk, so a fresh
+process compiles nothing twice; :func:`compile_notice` says so once when a process is about
+to compile them.
 
 Entry points take bundled arguments, at most six (``tests/test_layering.py``): NamedTuples of
 arrays and scalars such as :class:`heave_gym.core.LoopState` and
@@ -23,15 +30,20 @@ costs about 0.2 µs per array it unboxes, whatever its size (measured): the sing
 is therefore one call of 42 arrays (:meth:`heave_gym.task.Task.advance`) rather than the
 three a batch's step makes (the residual, the threaded loop, the results).
 
-numba keys a cached function on its own source file only, but inlining and calls compile
-the functions of other modules into it: edit ``hydraulics.py`` and ``core``'s cached loop would
-still run the old code. So the functions of this package are keyed on
-:func:`package_stamp`, a digest of every module of the package that defines compiled
-functions, of this one and of :mod:`heave_gym.layout` (the packed rows' index constants): any
-edit to any of them recompiles all of them in the next process, and an edit to any other
-module recompiles nothing. The locators are numba's own
-(in-tree ``__pycache__``, ``NUMBA_CACHE_DIR``, the user-wide cache for a read-only install)
-with that stamp; they are put in front of numba's list for this package's files only.
+numba keys a cached function on its own source file's time stamp and size, but a compiled
+function carries the code of the functions it inlines, and a caller's cached object code holds
+its own copy of those it calls: edit ``hydraulics.py`` and ``core``'s cached loop would still
+run the old code. So every function compiled with these decorators (and every controller
+step, :func:`heave_gym.controllers.compiled`) is cached under :func:`function_stamp`: a digest
+of what numba compiles for it, its bytecode (not its docstring, comments or line numbers), its
+constants, defaults and closure, and the value of every global it reads, the functions it
+calls by their own stamps. An edit recompiles the functions whose code it changes and those
+that call them, directly or not; a comment or docstring recompiles nothing. A controller is
+called through its address (:func:`heave_gym.controllers.as_controller`), so an edit to one
+recompiles that controller alone. The cache files are numba's, in numba's places (the
+in-tree ``__pycache__``, ``NUMBA_CACHE_DIR``, the user-wide cache for a read-only install),
+named after the function and its stamp: going back to an earlier version of a function finds
+its earlier files.
 
 Inside an entry point the tick loop runs on borrowed arrays (:func:`borrow`): numba counts
 the references a compiled function holds to each array with an atomic increment and decrement
@@ -47,26 +59,32 @@ at N = 16 and 0.88× at N = 64; the numbers are the same bit for bit.
 import hashlib
 import re
 import sys
+import types as pytypes
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from numba import njit, types
 from numba.core import caching, cgutils
+from numba.core.dispatcher import Dispatcher
 from numba.extending import intrinsic
 
 PACKAGE = Path(__file__).resolve().parent
 #: a module defines compiled functions when a line starts with one of the decorators below,
-#: numba's own ``@njit`` (the wave-stream kernels) or ``@intrinsic`` (the controller call), or
-#: ``@compiled`` (a controller step, :mod:`heave_gym.controllers`)
-_COMPILED = re.compile(rb"^@(kernel|tick|entry|entry_parallel|njit|intrinsic|compiled)\b", re.M)
+#: numba's own ``@njit`` or ``@intrinsic`` (the controller call), or ``@compiled`` (a
+#: controller step, :mod:`heave_gym.controllers`)
+_COMPILED = re.compile(
+    rb"^@(kernel|tick|entry|entry_parallel|stamped|njit|intrinsic|compiled)\b", re.M
+)
 #: modules compiled code depends on without defining any: these decorators, the row layouts
 _ALWAYS = ("_jit.py", "layout.py")
 
 
 def package_stamp(package: Path = PACKAGE) -> str:
     """SHA-256 over the names and bytes of the modules of ``package`` (and its subpackages)
-    that define compiled functions, and of ``_jit.py`` and ``layout.py`` (the index constants
-    of the packed rows): what every cached kernel of the package depends on."""
+    that define compiled functions, and of ``_jit.py`` and ``layout.py``: one digest of the
+    package's compiled source, which a Ray worker compares with its driver's."""
     digest = hashlib.sha256()
     for path in sorted(package.rglob("*.py")):
         data, name = path.read_bytes(), path.relative_to(package).as_posix()
@@ -75,70 +93,182 @@ def package_stamp(package: Path = PACKAGE) -> str:
     return digest.hexdigest()
 
 
-#: files outside the package whose compiled functions depend on it (controllers compiled with
-#: :func:`heave_gym.controllers.compiled`): stamped with the package and their own bytes
-_STAMPED: set[Path] = set()
+# --- function stamps ---------------------------------------------------------------------
+
+_STAMPS: dict[Any, str] = {}
+_BUSY: set[Any] = set()
+#: modules whose functions are read by name, not by their code (their version is numba's or
+#: numpy's, which numba's cache index and the environment pin)
+_BY_NAME = ("numba", "numpy", "builtins", "math", "cmath")
+#: globals the stamps could not read by value, which took their module's whole file instead
+#: (``tests/test_cache.py`` checks that the package's kernels need none)
+FALLBACKS: list[str] = []
 
 
-def stamp_file(py_file: str) -> None:
-    """Key the cached functions of ``py_file`` on this package's source and on the file's own
-    bytes (it inlines the package's kernels: an edit to either recompiles it)."""
-    path = Path(py_file).resolve()
-    if PACKAGE not in path.parents:
-        _STAMPED.add(path)
+def _names(code: pytypes.CodeType) -> set[str]:
+    """Every global or attribute name ``code`` and the code nested in it read."""
+    names = set(code.co_names)
+    for const in code.co_consts:
+        if isinstance(const, pytypes.CodeType):
+            names |= _names(const)
+    return names
 
 
-class _PackageStamped:
-    """A numba cache locator for this package's files, stamped with :func:`package_stamp`
-    (computed once per process: the source the process compiled is the source it loaded),
-    and for the files of :func:`stamp_file`, with that and their own digest."""
-
-    _stamp: str | None = None
-
-    def get_source_stamp(self) -> str:
-        if _PackageStamped._stamp is None:
-            _PackageStamped._stamp = package_stamp()
-        path = Path(self._py_file).resolve()
-        if path in _STAMPED:
-            return _PackageStamped._stamp + hashlib.sha256(path.read_bytes()).hexdigest()
-        return _PackageStamped._stamp
-
-    @classmethod
-    def from_function(cls, py_func: Any, py_file: str) -> Any:
-        path = Path(py_file).resolve()
-        if PACKAGE not in path.parents and path not in _STAMPED:
-            return None
-        return super().from_function(py_func, py_file)  # type: ignore[misc]
+def _code(code: pytypes.CodeType, doc: str | None = None) -> bytes:
+    """The bytecode, constants and names of ``code`` (no line numbers; the docstring
+    ``doc`` left out)."""
+    consts = code.co_consts
+    if doc is not None and consts and consts[0] == doc:
+        consts = consts[1:]
+    head = repr((code.co_argcount, code.co_kwonlyargcount, code.co_flags, code.co_names))
+    parts = [code.co_code, head.encode()]
+    for const in consts:
+        parts.append(_code(const) if isinstance(const, pytypes.CodeType) else _value(const))
+    return b"\0".join(parts)
 
 
-def _numba_locator(name: str) -> type:
-    """numba's locator class ``name`` (public in recent numba, underscored in older ones)."""
-    return getattr(caching, name, None) or getattr(caching, "_" + name)
+def _function(fn: pytypes.FunctionType) -> bytes:
+    """What numba compiles of ``fn``: its code, defaults and closure, and each global it reads
+    by value (of a module of this package, each attribute read from it)."""
+    names = _names(fn.__code__)
+    parts = [_code(fn.__code__, fn.__doc__), _value(fn.__defaults__), _value(fn.__kwdefaults__)]
+    parts += [_value(cell.cell_contents) for cell in fn.__closure__ or ()]
+    scope = fn.__globals__
+    for name in sorted(names & scope.keys()):
+        value = scope[name]
+        parts.append(name.encode() + b"=" + _value(value))
+        if isinstance(value, pytypes.ModuleType) and not value.__name__.startswith(_BY_NAME):
+            for attr in sorted(a for a in names if hasattr(value, a)):
+                parts.append(f"{name}.{attr}=".encode() + _value(getattr(value, attr)))
+    return b"\0".join(parts)
 
 
-class _InTree(_PackageStamped, _numba_locator("InTreeCacheLocator")):  # type: ignore[misc]
-    pass
+def _guarded(key: Any, label: str, digest: Callable[[], bytes]) -> bytes:
+    """``digest()``, or a placeholder when ``key`` is being digested already (recursion)."""
+    if key in _BUSY:
+        return f"recursive:{label}".encode()
+    _BUSY.add(key)
+    try:
+        return digest()
+    finally:
+        _BUSY.discard(key)
 
 
-class _UserProvided(_PackageStamped, _numba_locator("UserProvidedCacheLocator")):  # type: ignore[misc]
-    pass
+def _value(value: Any) -> bytes:
+    """A digestible form of a global a compiled function reads: numba freezes numbers,
+    tuples and arrays into the code, and compiles the functions it calls."""
+    if value is None or isinstance(value, bool | int | float | complex | str | bytes):
+        return f"{type(value).__name__}:{value!r}".encode()
+    if isinstance(value, Dispatcher):
+        return b"jit:" + function_stamp(value).encode()
+    if isinstance(value, tuple) and hasattr(value, "_fields"):
+        return _value(type(value)) + _value(tuple(value))
+    if isinstance(value, tuple | list):
+        return f"{type(value).__name__}(".encode() + b",".join(map(_value, value)) + b")"
+    if isinstance(value, np.ndarray):
+        data = hashlib.sha256(np.ascontiguousarray(value).tobytes()).digest()
+        return f"array:{value.dtype.str}{value.shape}:".encode() + data
+    if isinstance(value, np.generic | types.Type):
+        return f"{type(value).__name__}:{value!r}".encode()
+    if isinstance(value, pytypes.ModuleType):
+        return f"module:{value.__name__}".encode()
+    if isinstance(value, type):
+        fields = getattr(value, "_fields", None)
+        return f"class:{value.__module__}.{value.__qualname__}{fields!r}".encode()
+    defn = getattr(value, "_defn", None)  # an @intrinsic: its typing and code generation
+    if isinstance(defn, pytypes.FunctionType):
+        return b"intrinsic:" + _guarded(value, defn.__qualname__, lambda: _value(defn))
+    if isinstance(value, pytypes.FunctionType | pytypes.BuiltinFunctionType):
+        module = getattr(value, "__module__", None) or ""
+        name = f"{module}.{value.__qualname__}"
+        if isinstance(value, pytypes.BuiltinFunctionType) or module.startswith(_BY_NAME):
+            return f"function:{name}".encode()
+        return b"function:" + _guarded(value, name, lambda: _function(value))
+    kind = f"{type(value).__module__}.{type(value).__qualname__}"
+    FALLBACKS.append(kind)
+    path = getattr(sys.modules.get(type(value).__module__), "__file__", None)
+    data = Path(path).read_bytes() if path else b""
+    return f"object:{kind}:".encode() + hashlib.sha256(data).digest()
 
 
-class _UserWide(_PackageStamped, _numba_locator("UserWideCacheLocator")):  # type: ignore[misc]
-    pass
+def function_stamp(dispatcher: Any) -> str:
+    """SHA-256 over what numba compiles for ``dispatcher`` (a numba function): its options and
+    :func:`_function` of its Python function. Computed once per process, from the code the
+    process imported: the code it would compile."""
+    fn = dispatcher.py_func
+    stamp = _STAMPS.get(fn)
+    if stamp is None:
+        options = repr(sorted(dispatcher.targetoptions.items())).encode()
+        body = _guarded(fn, fn.__qualname__, lambda: _function(fn))
+        if fn in _BUSY:  # a recursive function, digested inside itself: not stored yet
+            return hashlib.sha256(options + b"\0" + body).hexdigest()
+        stamp = _STAMPS[fn] = hashlib.sha256(options + b"\0" + body).hexdigest()
+    return stamp
 
 
-_LOCATORS = (getattr(caching, "CacheImpl", None) or caching._CacheImpl)._locator_classes
-if not any(issubclass(c, _PackageStamped) for c in _LOCATORS):  # once, however often imported
-    _LOCATORS[:0] = [_UserProvided, _InTree, _UserWide]
+class StampedCache(caching.FunctionCache):
+    """numba's per-function disk cache, its files named after the function and its
+    :func:`function_stamp` (no line number: moving a function recompiles nothing) and its
+    index keyed on that stamp instead of the file's time stamp and size. The stamp is taken
+    when the cache is first read or written, once every global of the module exists."""
 
-kernel = njit(cache=True, error_model="numpy", inline="always")
-tick = njit(cache=True, error_model="numpy")
-entry = njit(cache=True, error_model="numpy")
-entry_parallel = njit(cache=True, error_model="numpy", parallel=True)
+    def __init__(self, py_func: Any, dispatcher: Any) -> None:
+        super().__init__(py_func)
+        self._dispatcher = dispatcher
+        self._stamp: str | None = None
+
+    def _index(self) -> Any:
+        if self._stamp is None:
+            stamp = function_stamp(self._dispatcher)
+            module = Path(self._py_func.__code__.co_filename).stem
+            name = f"{module}.{self._py_func.__qualname__}".replace("<", "").replace(">", "")
+            version = f"py{sys.version_info[0]}{sys.version_info[1]}{getattr(sys, 'abiflags', '')}"
+            self._cache_file = caching.IndexDataCacheFile(
+                cache_path=self._cache_path, filename_base=f"{name}-{stamp[:16]}.{version}",
+                source_stamp=stamp)  # fmt: skip
+            self._stamp = stamp
+        return self._cache_file
+
+    def load_overload(self, sig: Any, target_context: Any) -> Any:
+        self._index()
+        return super().load_overload(sig, target_context)
+
+    def save_overload(self, sig: Any, data: Any) -> None:
+        self._index()
+        super().save_overload(sig, data)
+
+    def holds_any(self) -> bool:
+        """Whether the cache holds a compiled version of the function as it is now."""
+        return bool(self._index()._load_index())
+
+
+def stamped(**options: Any) -> Callable[[Callable[..., Any]], Any]:
+    """numba's ``njit(**options)``, cached under :func:`function_stamp` (:class:`StampedCache`)."""
+
+    def decorate(fn: Callable[..., Any]) -> Any:
+        dispatcher = njit(**options)(fn)
+        dispatcher._cache = StampedCache(dispatcher.py_func, dispatcher)
+        return dispatcher
+
+    return decorate
+
+
+def is_stamped(fn: Any) -> bool:
+    """Whether ``fn`` is a numba function made by :func:`stamped` (cached under its stamp)."""
+    return isinstance(getattr(fn, "_cache", None), StampedCache)
+
+
+#: no C-callable wrapper (numba's cfunc wrapper serves first-class function calls, which only
+#: the controllers take part in; one less function to compile per kernel)
+_OPTIONS = {"error_model": "numpy", "no_cfunc_wrapper": True}
+kernel = stamped(**_OPTIONS, inline="always")
+tick = stamped(**_OPTIONS)
+entry = stamped(**_OPTIONS)
+entry_parallel = stamped(**_OPTIONS, parallel=True)
 
 __all__ = ["ENV_ENTRIES", "borrow", "compile_notice", "entry", "entry_parallel", "entry_points",
-           "keep_alive", "kernel", "kernels_cached", "package_stamp", "stages", "tick"]
+           "function_stamp", "is_stamped", "keep_alive", "kernel", "kernels_cached",
+           "package_stamp", "stamped", "tick"]  # fmt: skip
 
 
 def _borrowed(context: Any, builder: Any, typ: Any, value: Any) -> Any:
@@ -179,21 +309,21 @@ def keep_alive(typingctx: Any, owner: Any) -> Any:
 
     return types.none(owner), codegen
 
-#: measured (README, Performance) on a 2-core machine: the first closed-loop entry point a
-#: process compiles takes about 190 s from the env's construction to its first step (the
-#: per-tick stages it calls are compiled with it), each other one then up to 15 s (the
-#: threaded one 13 s, the serial one 4 s)
-COMPILE_SECONDS = {"first": 190, "second": 15}
+#: measured (``scripts/bench_startup.py``, README Performance) on a 2-core machine: the first
+#: closed-loop entry point a process compiles takes about 125 s from the process's start to
+#: its first step (the per-tick stages it calls compile with it, and the paper's controller);
+#: each other one then a few seconds (the vector env on an empty cache takes 3 s longer than
+#: the single env)
+COMPILE_SECONDS = {"first": 125, "second": 5}
+#: what each entry point is, for the notice
+ENTRY_MEANING = {"step": "the single env's step", "threaded": "the threaded batch loop",
+                 "serial": "the serial loop"}  # fmt: skip
 _notice = {"given": False}
 
 
 def _cached(dispatcher: Any) -> bool:
-    """Whether numba's on-disk cache holds a compiled version of ``dispatcher`` for its
-    source as it is now (an index whose source stamp matches)."""
-    try:
-        return bool(dispatcher._cache._cache_file._load_index())
-    except Exception:  # numba's cache internals moved: say nothing rather than guess
-        return True
+    """Whether the on-disk cache holds a compiled version of ``dispatcher`` as it is now."""
+    return bool(dispatcher._cache.holds_any())
 
 
 def entry_points() -> dict[str, Any]:
@@ -227,22 +357,24 @@ def kernels_cached(names: tuple[str, ...] = ENV_ENTRIES) -> bool:
 
 
 def compile_notice(*names: str) -> None:
-    """Print to stderr, once per process, that the simulation kernels are being compiled,
+    """Print to stderr, once per process, what is about to compile and for about how long,
     when the cache lacks one of the named entry points (:func:`entry_points`) the caller is
     about to call; the estimate (:data:`COMPILE_SECONDS`) counts the per-tick stages when
     they are not cached (:func:`stages`) and each missing entry."""
     if _notice["given"]:
         return
     entries = entry_points()
-    missing = sum(not _cached(entries[name]) for name in names)
+    missing = [name for name in names if not _cached(entries[name])]
     if missing:
-        seconds = missing * COMPILE_SECONDS["second"]
+        seconds = len(missing) * COMPILE_SECONDS["second"]
+        what = " and ".join(ENTRY_MEANING[name] for name in missing)
         if not _cached(stages()):
             seconds += COMPILE_SECONDS["first"] - COMPILE_SECONDS["second"]
+            what = f"the closed loop (physics, sensors, faults, controller) for {what}"
         _notice["given"] = True
-        print(f"heave-gym: compiling the simulation kernels, about {seconds} s, once per "
-              "install (later runs load them from the cache)",
-              file=sys.stderr, flush=True)  # fmt: skip
+        print(f"heave-gym: compiling {what}, about {seconds} s on a 2-core machine, once per "
+              "install and after an edit to the compiled code (later runs load it from the "
+              "cache)", file=sys.stderr, flush=True)  # fmt: skip
 
 
 def quiet_compile_notice() -> None:

@@ -26,8 +26,9 @@ into a :class:`Selection`: the controller and the parameter overrides it runs wi
 Inside the loop the controller is a first-class function (numba's ``FunctionType``): the
 loop reads each environment's pair of addresses from a uint64 row (:func:`handles`) and calls
 through it, so one cached compiled loop runs any controller (measured: about 12 ns per call).
-A controller compiled with :func:`compiled` is cached like the package's own kernels and keyed
-on the package's source as well as its own file, so an edit to either recompiles it.
+A controller compiled with :func:`compiled` is cached like the package's own kernels, keyed on
+its code and on the kernels it calls, so an edit to either recompiles it; it compiles when an
+environment first runs it (a user's controller named by its import path, when resolved).
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ from pathlib import Path
 from typing import Any, NamedTuple, NoReturn
 
 import numpy as np
-from numba import njit, types
+from numba import types
 from numba.core import cgutils
 from numba.experimental.function_type import _get_jit_address, _get_wrapper_address
 from numba.extending import intrinsic
@@ -54,8 +55,8 @@ from heave_gym.config import Config, ConfigError
 from heave_gym.layout import Field, Layout, field
 
 __all__ = ["ALARM_REPORT", "REPORT", "RP", "SIGNATURE", "Controller", "Selection", "Start",
-           "as_controller", "compiled", "handles", "names", "own_sections", "register", "resolve",
-           "source_digest"]  # fmt: skip
+           "as_controller", "compile_step", "compiled", "handles", "names", "own_sections",
+           "register", "resolve", "source_digest"]  # fmt: skip
 
 _ROW = types.float64[::1]
 #: the step's signature: (y, res, p, s, u) -> None, every array float64, C-contiguous, 1-D
@@ -87,11 +88,32 @@ ALARM_REPORT: tuple[Field, ...] = (
 
 
 def compiled(fn: Callable[..., None]) -> Any:
-    """Compile a controller step for :data:`SIGNATURE` (cached, keyed on this package and on
-    the file that defines ``fn``; numba's ``error_model="numpy"``: a division by zero gives
-    inf or nan, which the loop's failure check catches)."""
-    _jit.stamp_file(fn.__code__.co_filename)
-    return njit(SIGNATURE, cache=True, error_model="numpy")(fn)
+    """A controller step, compiled for :data:`SIGNATURE` when a loop first needs its address
+    (:meth:`Controller.handle`; importing a controller compiles nothing) and cached like the
+    package's kernels, under the digest of its code and of what it calls
+    (:func:`heave_gym._jit.function_stamp`): an edit to it or to a kernel it calls recompiles
+    it. numba's ``error_model="numpy"``: a division by zero gives inf or nan, which the loop's
+    failure check catches."""
+    code = fn.__code__
+    if code.co_argcount != len(SIGNATURE.args) or code.co_flags & (0x04 | 0x08):
+        raise TypeError(f"controller step {fn.__qualname__}: takes (y, res, p, s, u), "
+                        f"{code.co_argcount} positional arguments given")  # fmt: skip
+    return _jit.stamped(error_model="numpy")(fn)
+
+
+def compile_step(step: Any, name: str) -> None:
+    """Compile ``step`` for :data:`SIGNATURE` now (from the cache when it holds it), or a
+    ConfigError naming the controller ``name`` with numba's first line."""
+    if SIGNATURE.args in step.signatures:
+        return
+    try:
+        step.compile(SIGNATURE.args)
+    except Exception as exc:
+        lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+        why = f"{type(exc).__name__}: {lines[0]}" if lines else type(exc).__name__
+        raise ConfigError(f"controller {name!r}: its step does not compile for (y, res, p, s, "
+                          f"u), float64 rows ({why:.300})") from None  # fmt: skip
+    step.disable_compile()
 
 
 class Start(NamedTuple):
@@ -151,6 +173,7 @@ class Controller:
         """(2,) uint64: the compiled step's C-wrapper and native addresses (the loop calls
         the native one)."""
         if not self._handle:
+            compile_step(self.step, self.name)
             addresses = (_get_wrapper_address(self.step, SIGNATURE),
                          _get_jit_address(self.step, SIGNATURE))  # fmt: skip
             self._handle.append(np.array(addresses, np.uint64))
@@ -168,7 +191,7 @@ class Controller:
 def check(c: Controller) -> None:
     """A ConfigError naming the controller when it does not fit the interface."""
     where = f"controller {c.name!r}"
-    if not (hasattr(c.step, "signatures") and SIGNATURE.args in c.step.signatures):
+    if not _jit.is_stamped(c.step):
         raise ConfigError(f"{where}: its step must be compiled with @heave_gym.controllers"
                           ".compiled (signature (y, res, p, s, u))")  # fmt: skip
     for name, layout in (("params", c.params), ("state", c.state)):
@@ -310,6 +333,7 @@ def resolve(spec: str | Controller | Selection) -> Selection:
         raise ConfigError(f"controller {spec!r}: {module_name}:{attribute} is "
                           f"{'missing' if obj is None else type(obj).__name__}, "
                           "not a heave_gym.controllers.Controller")  # fmt: skip
+    compile_step(obj.step, spec)  # a user's step that does not compile: an error here
     return Selection(spec, obj, {})
 
 

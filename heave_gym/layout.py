@@ -17,7 +17,8 @@ So adding a parameter to a kernel is one field in one list: its index, its packi
 documentation follow. ``tests/test_layout.py`` checks that every leaf of the parameter file
 reaches a field or is named in :data:`READ_IN_PYTHON`, and that the docs are current.
 
-This module is part of what every cached kernel depends on (:func:`heave_gym._jit.package_stamp`).
+A kernel reads the index constants by value: its cache key (:func:`heave_gym._jit.function_stamp`)
+holds the offsets it reads, so moving a field recompiles the kernels that read that row.
 """
 
 from __future__ import annotations

@@ -97,8 +97,7 @@ def test_the_recorded_command_leaves_out_presentation_options() -> None:
 
 
 def _dispatcher(cached: bool) -> SimpleNamespace:
-    index = SimpleNamespace(_load_index=lambda: {"sig": "entry"} if cached else {})
-    return SimpleNamespace(_cache=SimpleNamespace(_cache_file=index))
+    return SimpleNamespace(_cache=SimpleNamespace(holds_any=lambda: cached))
 
 
 def _entries(monkeypatch, stages: bool = False, **cached: bool) -> None:
@@ -116,14 +115,17 @@ def test_the_compile_notice_is_given_once_and_only_when_needed(monkeypatch, caps
     assert capsys.readouterr().err == ""  # the env's entry is cached
     _jit.compile_notice("step", "threaded")
     err = capsys.readouterr().err  # the threaded entry alone: the per-tick stages are cached
-    assert f"about {_jit.COMPILE_SECONDS['second']} s, once per install" in err
+    assert f"compiling the threaded batch loop, about {_jit.COMPILE_SECONDS['second']} s" in err
+    assert "once per install" in err
     _entries(monkeypatch, step=False, threaded=False, serial=False)
     _jit.compile_notice("step", "threaded")
     assert capsys.readouterr().err == ""  # once per process
     monkeypatch.setattr(_jit, "_notice", {"given": False})
     _jit.compile_notice("step", "threaded")  # nothing cached: the stages and both entries
     seconds = _jit.COMPILE_SECONDS["first"] + _jit.COMPILE_SECONDS["second"]
-    assert f"about {seconds} s" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert f"about {seconds} s" in err and "the closed loop" in err
+    assert "for the single env's step and the threaded batch loop" in err
     monkeypatch.setattr(_jit, "_notice", {"given": False})
     _entries(monkeypatch, stages=True, step=False, threaded=False, serial=True)
     _jit.compile_notice("step")  # the stages are cached: the entry alone
@@ -172,10 +174,15 @@ def test_warming_the_kernels_calls_what_environments_call(monkeypatch) -> None:
     assert called == set(_jit.ENV_ENTRIES)
 
 
-def test_the_readme_quotes_the_notice_of_a_first_run() -> None:
+def test_the_readme_quotes_the_notice_of_a_first_run(monkeypatch, capsys) -> None:
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    readme = " ".join(readme.split())
+    monkeypatch.setattr(_jit, "_notice", {"given": False})
+    _entries(monkeypatch, step=False, threaded=True, serial=True)
+    _jit.compile_notice("step")
+    notice = capsys.readouterr().err.removeprefix("heave-gym: ").strip()
+    assert notice.split(" (later runs")[0] in readme
     first = _jit.COMPILE_SECONDS["first"]
-    assert f"compiling the simulation\nkernels, about {first} s, once per install" in readme
     assert f"about {first} s for the first closed-loop entry point" in readme
 
 

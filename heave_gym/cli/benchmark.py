@@ -7,9 +7,9 @@ import argparse
 import time
 from pathlib import Path
 
-from heave_gym._jit import ENV_ENTRIES, compile_notice
 from heave_gym.cli.options import (
     checked_overrides,
+    compile_first,
     controller_list,
     executor_of,
     executor_report,
@@ -59,9 +59,9 @@ def run(args: argparse.Namespace) -> int:
 
     config, overrides = checked_overrides(args)
     executor = executor_of(args)  # before any work: a missing extra fails at once
-    compile_notice(*ENV_ENTRIES)
     presets = args.sea_states or [config.waves.preset]
     controllers = list(dict.fromkeys([*args.controllers, "passive"]))
+    compile_first(executor, controllers)
     seeds = split_seeds("test", args.seeds)
     duration = args.duration or config.sim.episode_duration
     runs = [Run("default", p, c, s) for p in presets for c in controllers for s in seeds]

@@ -7,10 +7,10 @@ import argparse
 import time
 from pathlib import Path
 
-from heave_gym._jit import ENV_ENTRIES, compile_notice
 from heave_gym.cli.options import (
     UsageError,
     checked_overrides,
+    compile_first,
     controller_list,
     executor_of,
     executor_report,
@@ -116,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
         policies[name] = {"model": str(path), "env": {"randomize": False},
                           "trust": args.trust_model}  # fmt: skip
     rows = list(dict.fromkeys([*args.controllers, *models, "passive"]))
-    compile_notice(*ENV_ENTRIES)
+    compile_first(executor, [*args.controllers, "passive"])
     runs = [Run(c, preset, k, s) for c in cells for k in rows for s in seeds]
     update, close = progress_bar(args, "faults")
     start = time.perf_counter()

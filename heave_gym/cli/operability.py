@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import argparse
 
-from heave_gym._jit import ENV_ENTRIES, compile_notice
 from heave_gym.cli.options import (
     checked_overrides,
+    compile_first,
     controller_name,
     executor_of,
     executor_report,
@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     executor = executor_of(args)  # before any work: a missing extra fails at once
     seeds = split_seeds("test", args.seeds)
     duration = args.duration or config.sim.episode_duration
-    compile_notice(*ENV_ENTRIES)
+    compile_first(executor, [args.controller, "passive"])
     cells = {operability_key(hs, t1): operability_cell(hs, t1, args.envelope, overrides)
              for hs in args.hs for t1 in args.t1}  # fmt: skip
     for cell in cells.values():

@@ -9,10 +9,10 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from heave_gym._jit import ENV_ENTRIES, compile_notice
 from heave_gym.cli.options import (
     UsageError,
     checked_overrides,
+    compile_first,
     controller_list,
     executor_of,
     executor_report,
@@ -83,7 +83,7 @@ def _study(args: argparse.Namespace) -> Any:
 
     config, overrides = checked_overrides(args)
     executor = executor_of(args)  # before any work: a missing extra fails at once
-    compile_notice(*ENV_ENTRIES)
+    compile_first(executor, list(args.controllers))
     return Study(config, str(args.config) if args.config else None, overrides,
                  list(args.controllers), args.sea_state or config.waves.preset,
                  split_seeds("test", args.seeds), args.duration, args.out, executor,

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from heave_gym.cli.options import (
+    compile_first,
     env_options,
     name_list,
     positive_int,
@@ -102,6 +103,7 @@ def run(args: argparse.Namespace) -> int:
     require("rl", "stable_baselines3", "torch")
     if not args.no_progress:
         require("rl", "rich", why=" (the progress bar needs it; or --no-progress)")
+    from heave_gym.executors import Local
     from heave_gym.rl import ModelError, train
     from heave_gym.rl.campaign import train_arguments
 
@@ -109,6 +111,7 @@ def run(args: argparse.Namespace) -> int:
     load_config(args.config, overrides=kwargs["overrides"] or None)  # a bad key fails first
     out = args.out or train_folder(args.algo, args.pure)
     writable(out)
+    compile_first(Local())  # before the training bar: its clock starts with the steps
     try:
         path = train(args.algo, out, hyperparams=args.hyperparams, resume=args.resume,
                      progress=not args.no_progress, **kwargs)  # fmt: skip

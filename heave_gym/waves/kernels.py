@@ -7,14 +7,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
+
+from heave_gym._jit import stamped
 
 FloatArray = NDArray[np.float64]  #: the package's array types
 ComplexArray = NDArray[np.complex128]
 
 
-@njit(cache=True)
+@stamped()
 def ramp_window(t: float, ramp_time: float) -> tuple[float, float, float]:
     """Quintic smoothstep w(t) = 10x³ - 15x⁴ + 6x⁵, x = t/ramp_time, and ẇ, ẅ.
 
@@ -32,7 +33,7 @@ def ramp_window(t: float, ramp_time: float) -> tuple[float, float, float]:
     return w, wd, wdd
 
 
-@njit(cache=True)
+@stamped()
 def _windowed(raw: tuple, window: tuple) -> tuple[float, float, float, float, float, float]:
     """The windowed (h, ḣ, ḧ, φ, φ̇, φ̈) by the product rule."""
     w, wd, wdd = window
@@ -41,7 +42,7 @@ def _windowed(raw: tuple, window: tuple) -> tuple[float, float, float, float, fl
             w * p, w * pd + wd * p, w * pdd + 2.0 * wd * pd + wdd * p)  # fmt: skip
 
 
-@njit(cache=True)
+@stamped()
 def _store(out: FloatArray, b: int, j: int, raw: tuple, window: tuple) -> None:
     """out[b, j, :] = the windowed (h, ḣ, ḧ, φ, φ̇, φ̈) (indexed, not a view: no reference
     count, so parallel members do not contend for the array's)."""
@@ -50,13 +51,13 @@ def _store(out: FloatArray, b: int, j: int, raw: tuple, window: tuple) -> None:
     out[b, j, 3], out[b, j, 4], out[b, j, 5] = v[3], v[4], v[5]
 
 
-@njit(cache=True)
+@stamped()
 def _forms(w: float, c: complex) -> tuple[float, float, float, float, float, float]:
     """(a0, b0, a1, b1, a2, b2) with Re((iω)^d c (x + iy)) = a_d x + b_d y, d = 0, 1, 2."""
     return c.real, -c.imag, -w * c.imag, -w * c.real, -w * w * c.real, w * w * c.imag
 
 
-@njit(cache=True)
+@stamped()
 def series_at(
     t: FloatArray,
     omega: FloatArray,
@@ -82,7 +83,7 @@ def series_at(
             out[m, c] = v[c]
 
 
-@njit(cache=True)
+@stamped()
 def window_rows(t: FloatArray, raw: FloatArray, ramp_time: float, out: FloatArray) -> None:
     """out[m] = raw[m] (unwindowed h..φ̈ at t[m]) times the ramp window, product rule."""
     for m in range(t.size):
@@ -92,7 +93,7 @@ def window_rows(t: FloatArray, raw: FloatArray, ramp_time: float, out: FloatArra
             out[m, c] = v[c]
 
 
-@njit(cache=True, inline="always")  # numba-level inlining lets LLVM vectorise the rows
+@stamped(inline="always")  # numba-level inlining lets LLVM vectorise the rows
 def _add_block(
     work: FloatArray,
     b: int,
@@ -117,7 +118,7 @@ def _add_block(
         work[b, 5, j] += fp[4] * x + fp[5] * y
 
 
-@njit(cache=True)
+@stamped()
 def base_table(
     phasor: ComplexArray,
     pow_re: FloatArray,
@@ -162,7 +163,7 @@ def base_table(
 StreamArrays = tuple  # BaseMotionStream.arrays: base_table's arguments but n, out
 
 
-@njit(cache=True)
+@stamped()
 def member_table(arrays: StreamArrays, b: int, n: int, out: FloatArray) -> None:
     """:func:`base_table` for member ``b`` alone into ``out[b]`` (out: N, >= n+1, 6);
     ``arrays`` is :attr:`BaseMotionStream.arrays`. Touches only member b's rows, by index
