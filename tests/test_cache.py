@@ -152,6 +152,20 @@ def test_a_stamp_follows_the_code_and_what_it_calls(tmp_path: Path) -> None:
     assert "heave_gym.hydraulics.valve_flows" not in changed  # friction's neighbour
 
 
+def test_the_startup_benchmark_edits_lines_that_are_there() -> None:
+    """scripts/bench_startup.py times the first step after edits like these: each edits one
+    line that is in the package once."""
+    import importlib.util
+
+    path = PACKAGE.parent / "scripts" / "bench_startup.py"
+    spec = importlib.util.spec_from_file_location("bench_startup", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    for module_name, old, new, _ in module.EDITS.values():
+        text = (PACKAGE / module_name).read_text(encoding="utf-8")
+        assert text.count(old) == 1 and new not in text, (module_name, old)
+
+
 def test_the_package_functions_are_cached_under_their_stamps() -> None:
     from heave_gym import core, waves
     from heave_gym.controller import CLASSICAL

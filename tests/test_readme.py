@@ -81,6 +81,8 @@ REGENERATE = {
 
 #: commands the README shows that this test does not run, and why
 NOT_RUN = {
+    "python scripts/bench_startup.py --only single,vector,edits": "compiles the kernels three "
+    "times on empty caches, about 7 min on 2 CPUs; tests/test_cache.py checks its edits apply",
     "heave-gym train --warmup 5000 --out agents/models/sac_residual": "25 min of training",
     "heave-gym train --pure --out agents/models/sac_pure": "25 min of training",
     "heave-gym train --controller enhanced --warmup 5000 --out "

@@ -46,7 +46,7 @@ def test_wheel_in_a_fresh_venv(tmp_path: Path) -> None:
     assert str(venv) in where and str(ROOT) not in where
     out = _ok(_run(["heave-gym", "benchmark", "--seeds", "1", "--duration", "6",
                     "--controllers", "classical"], work, env))  # fmt: skip
-    assert "compiling the simulation kernels" in out  # the cold cache says so, once
+    assert out.count("heave-gym: compiling the closed loop") == 1  # the cold cache says so
     assert "| classical |" in out and (work / "results/benchmark/summary.json").exists()
 
     missing = _run(["heave-gym", "train", "--steps", "300"], work, env)
