@@ -1,14 +1,19 @@
 """The numba decorators every compiled part of heave-gym uses, and how their cache is keyed.
 
-``kernel``: small pure functions of the hot path, inlined into their callers at numba-IR level
-so that no call boundary is left inside the integrator's inner loop; ``error_model="numpy"``
-drops Python's division-by-zero checks (a zero division gives inf/nan, which the env's failure
-check catches). IR-level inlining re-translates a kernel's whole call tree at every call site,
-which is most of a cold compile (numba's pass timings: 47 s of the physics tick's 96 s in the
-inliner, then lowering the inlined IR; the LLVM passes a few seconds). Compiling each kernel
-once and letting LLVM inline it (``forceinline=True``) gives the same numbers and a cold first
-step in about a quarter of the time, but steps 4-8 % slower (``scripts/bench_env.py
---against``, one core, paired), so the kernels stay IR-inlined.
+``kernel``: small pure functions of the hot path, compiled once each and inlined into their
+callers by LLVM (``forceinline``: the ``alwaysinline`` attribute), so that no call boundary is
+left in the inner loops; ``error_model="numpy"`` drops Python's division-by-zero checks (a
+zero division gives inf/nan, which the env's failure check catches). ``ir_kernel``: the
+integrator's own kernels (:mod:`heave_gym.core`: the right-hand side, the stepper's trial
+step, error and bookkeeping), inlined at numba-IR level instead, into each caller.
+
+numba's IR-level inlining re-translates a kernel's whole call tree at every call site, which
+was most of a cold compile when every kernel used it (numba's pass timings: 47 s of the
+physics tick's 96 s in the inliner, then lowering the inlined IR; the LLVM passes a few
+seconds): 125 s to the first step on a 2-core machine. With LLVM inlining everywhere the first
+step takes 33 s, but the step itself 4-8 % longer; with the integrator's kernels IR-inlined
+and the others LLVM-inlined, 46 s and within 1-3 % (``scripts/bench_env.py --against``, one
+core, paired; the numbers are the same bit for bit either way).
 
 ``tick``: the once-per-controller-tick stages (sensors, controller, one tick of RK4 steps, the
 tick log), compiled as functions of their own and called: inlined, each use of an array
@@ -75,7 +80,7 @@ PACKAGE = Path(__file__).resolve().parent
 #: numba's own ``@njit`` or ``@intrinsic`` (the controller call), or ``@compiled`` (a
 #: controller step, :mod:`heave_gym.controllers`)
 _COMPILED = re.compile(
-    rb"^@(kernel|tick|entry|entry_parallel|stamped|njit|intrinsic|compiled)\b", re.M
+    rb"^@(kernel|ir_kernel|tick|entry|entry_parallel|stamped|njit|intrinsic|compiled)\b", re.M
 )
 #: modules compiled code depends on without defining any: these decorators, the row layouts
 _ALWAYS = ("_jit.py", "layout.py")
@@ -261,13 +266,14 @@ def is_stamped(fn: Any) -> bool:
 #: no C-callable wrapper (numba's cfunc wrapper serves first-class function calls, which only
 #: the controllers take part in; one less function to compile per kernel)
 _OPTIONS = {"error_model": "numpy", "no_cfunc_wrapper": True}
-kernel = stamped(**_OPTIONS, inline="always")
+kernel = stamped(**_OPTIONS, forceinline=True)
+ir_kernel = stamped(**_OPTIONS, inline="always")
 tick = stamped(**_OPTIONS)
 entry = stamped(**_OPTIONS)
 entry_parallel = stamped(**_OPTIONS, parallel=True)
 
 __all__ = ["ENV_ENTRIES", "borrow", "compile_notice", "entry", "entry_parallel", "entry_points",
-           "function_stamp", "is_stamped", "keep_alive", "kernel", "kernels_cached",
+           "function_stamp", "ir_kernel", "is_stamped", "keep_alive", "kernel", "kernels_cached",
            "package_stamp", "stamped", "tick"]  # fmt: skip
 
 
@@ -310,11 +316,11 @@ def keep_alive(typingctx: Any, owner: Any) -> Any:
     return types.none(owner), codegen
 
 #: measured (``scripts/bench_startup.py``, README Performance) on a 2-core machine: the first
-#: closed-loop entry point a process compiles takes about 125 s from the process's start to
-#: its first step (the per-tick stages it calls compile with it, and the paper's controller);
-#: each other one then a few seconds (the vector env on an empty cache takes 3 s longer than
-#: the single env)
-COMPILE_SECONDS = {"first": 125, "second": 5}
+#: closed-loop entry point a process compiles takes about 44 s from the process's start to its
+#: first step (the per-tick stages it calls compile with it, and the paper's controller); each
+#: other one then about 8 s (the vector env on an empty cache takes 8 s longer than the single
+#: env)
+COMPILE_SECONDS = {"first": 44, "second": 8}
 #: what each entry point is, for the notice
 ENTRY_MEANING = {"step": "the single env's step", "threaded": "the threaded batch loop",
                  "serial": "the serial loop"}  # fmt: skip

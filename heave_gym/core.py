@@ -29,7 +29,7 @@ import numpy as np
 from numba import prange
 
 from heave_gym import faults
-from heave_gym._jit import borrow, entry, entry_parallel, keep_alive, kernel, tick
+from heave_gym._jit import borrow, entry, entry_parallel, ir_kernel, keep_alive, tick
 from heave_gym.controller import global_tool_position
 from heave_gym.controllers import RP, as_controller
 from heave_gym.dynamics import base_frame_acceleration, cylinder_geometry, mass_bias_terms
@@ -69,7 +69,7 @@ N_ST = STEPPER.size
 EVENT_TOL = 1.0e-6
 
 
-@kernel
+@ir_kernel
 def hermite5(
     s: float, span: float, f0: float, d0: float, a0: float, f1: float, d1: float, a1: float
 ) -> tuple[float, float, float]:
@@ -101,7 +101,7 @@ def hermite5(
     return f, fd, fdd
 
 
-@kernel
+@ir_kernel
 def base_at(table: np.ndarray, k: int, s: float, dt_ctrl: float, out: np.ndarray) -> None:
     """Base motion ``out[6]`` at fraction ``s`` of tick ``k`` of a tick table ``(n+1, 6)``."""
     for j in (0, 3):
@@ -120,7 +120,7 @@ def base_at(table: np.ndarray, k: int, s: float, dt_ctrl: float, out: np.ndarray
         out[j + 2] = fdd
 
 
-@kernel
+@ir_kernel
 def solve_sym3(
     m00: float,
     m01: float,
@@ -174,7 +174,7 @@ class Workspace(NamedTuple):
 WORKSPACE_SIZE = 8 * NX + 3 * 6 + 4 * 3
 
 
-@kernel
+@ir_kernel
 def workspace(buf: np.ndarray) -> Workspace:
     """A :class:`Workspace` of views into ``buf`` (at least :data:`WORKSPACE_SIZE` entries,
     from its start): one allocation per call rather than one per array."""
@@ -187,7 +187,7 @@ def workspace(buf: np.ndarray) -> Workspace:
     )  # fmt: skip
 
 
-@kernel
+@ir_kernel
 def _cylinder(
     i: int, x: np.ndarray, u: float, length: float, lever: float, mech: np.ndarray, row: np.ndarray
 ) -> tuple[float, float, float, float, float]:
@@ -199,7 +199,7 @@ def _cylinder(
     return dpa, dpb, lever * force, ds, dsd
 
 
-@kernel
+@ir_kernel
 def plant_rhs(
     x: np.ndarray,
     base: np.ndarray,
@@ -261,7 +261,7 @@ def rhs(
     return dx
 
 
-@kernel
+@ir_kernel
 def guard_pressures(x: np.ndarray, hyd: tuple[np.ndarray, np.ndarray, np.ndarray]) -> None:
     """Pressure guard after each full step (:func:`heave_gym.hydraulics.clamp_pressure`)."""
     for i, row in enumerate(hyd):
@@ -312,7 +312,7 @@ def rk4_tick(
         guard_pressures(x, hyd)
 
 
-@kernel
+@ir_kernel
 def _start_derivative(
     x: np.ndarray,
     st: np.ndarray,
@@ -349,7 +349,7 @@ def _start_derivative(
         plant_rhs(x, b, base_frame_acceleration(b, mech), u, mech, hyd, ws.k1, ws.xp0)
 
 
-@kernel
+@ir_kernel
 def error_weights(
     tol: float, tol_p: float, hyd: tuple[np.ndarray, np.ndarray, np.ndarray], w: np.ndarray
 ) -> None:
@@ -362,7 +362,7 @@ def error_weights(
         w[X.SD + i] = 1.0 / (tol * math.sqrt(hyd[i][HYD.SPOOL_W2]))
 
 
-@kernel
+@ir_kernel
 def _stop_crossing(xp0: np.ndarray, xp1: np.ndarray, hyd: tuple) -> float:
     """The fraction θ ∈ [0, 1) of a step at which a piston first meets or leaves an end stop
     (x = 0, x = stroke), by the secant of its position; 2 when none does, or when the step
@@ -378,7 +378,7 @@ def _stop_crossing(xp0: np.ndarray, xp1: np.ndarray, hyd: tuple) -> float:
     return theta
 
 
-@kernel
+@ir_kernel
 def _trial_step(
     x: np.ndarray,
     table: np.ndarray,
@@ -421,7 +421,7 @@ def _trial_step(
     return err
 
 
-@kernel
+@ir_kernel
 def _step_length(t: float, h: float, cut: float, dt_ctrl: float) -> float:
     """The next step's length at ``t`` into the tick: ``cut`` when a contact is being
     located, else ``h``, stretched to land on the tick's end or split in two equal steps
@@ -436,14 +436,14 @@ def _step_length(t: float, h: float, cut: float, dt_ctrl: float) -> float:
     return h
 
 
-@kernel
+@ir_kernel
 def _factor(err: float) -> float:
     """Step-size factor for a weighted error estimate ``err`` (the estimate is of a third-
     order solution: error ∝ h⁴), with a safety of 0.9, between 0.2 and 5."""
     return 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err**-0.25))
 
 
-@kernel
+@ir_kernel
 def _keep(st: np.ndarray, x: np.ndarray, h: float, u: np.ndarray, ws: Workspace) -> None:
     """Store the next step and the derivative at ``x`` for the next tick (:data:`STEPPER`)."""
     st[ST.H] = h
@@ -636,7 +636,7 @@ class Loop(NamedTuple):
 LOOP_SIZE = N_Y + 3 + 3 + N_NOISE + 3
 
 
-@kernel
+@ir_kernel
 def loop_scratch(buf: np.ndarray) -> Loop:
     """A :class:`Loop` of views into ``buf`` (at least :data:`LOOP_SIZE` entries)."""
     o = N_Y + 6
@@ -666,7 +666,7 @@ def _log_tick(
     log[k, LOG.E + 1] = target[1] - gy
 
 
-@kernel
+@ir_kernel
 def finite(x: np.ndarray) -> bool:
     """All entries finite (a loop: no temporary array in the tick loop)."""
     acc = 0.0

@@ -202,4 +202,5 @@ def test_an_edit_recompiles_what_it_touches_and_reaches_the_next_process(tmp_pat
     _edit(root / "heave_gym" / CONTROLLER_EDIT[0], *CONTROLLER_EDIT[1:])
     tuned = _episode(root, {})
     assert tuned["digest"] == expected["digest"]
-    assert tuned["compiled"] == ["heave_gym.controller.classical_step"]  # its kernels inline
+    assert {"heave_gym.controller.actuator", "heave_gym.controller.classical_step"} <= set(
+        tuned["compiled"]) and all(c.startswith("heave_gym.controller.") for c in tuned["compiled"])
