@@ -205,7 +205,8 @@ def function_stamp(dispatcher: Any) -> str:
     if stamp is None:
         options = repr(sorted(dispatcher.targetoptions.items())).encode()
         body = _guarded(fn, fn.__qualname__, lambda: _function(fn))
-        if fn in _BUSY:  # a recursive function, digested inside itself: not stored yet
+        if fn in _BUSY:  # asked again while its own digest is being taken (recursion): the
+            # placeholder digest, not stored
             return hashlib.sha256(options + b"\0" + body).hexdigest()
         stamp = _STAMPS[fn] = hashlib.sha256(options + b"\0" + body).hexdigest()
     return stamp

@@ -109,10 +109,8 @@ def compile_step(step: Any, name: str) -> None:
     try:
         step.compile(SIGNATURE.args)
     except Exception as exc:
-        lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
-        why = f"{type(exc).__name__}: {lines[0]}" if lines else type(exc).__name__
         raise ConfigError(f"controller {name!r}: its step does not compile for (y, res, p, s, "
-                          f"u), float64 rows ({why:.300})") from None  # fmt: skip
+                          f"u), float64 rows ({_first_line(exc)})") from None  # fmt: skip
     step.disable_compile()
 
 
@@ -380,9 +378,15 @@ def _import_failed(spec: str, module_name: str, exc: BaseException) -> NoReturn:
         raise exc
     if isinstance(exc, ConfigError):
         raise ConfigError(f"controller {spec!r}: {exc}") from None
+    raise ConfigError(f"controller {spec!r}: importing {module_name} failed "
+                      f"({_first_line(exc)})") from None
+
+
+def _first_line(exc: BaseException) -> str:
+    """The exception's type and the first line of its message, at most 300 characters."""
     lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
     why = f"{type(exc).__name__}: {lines[0]}" if lines else type(exc).__name__
-    raise ConfigError(f"controller {spec!r}: importing {module_name} failed ({why:.300})") from None
+    return f"{why:.300}"
 
 
 def source_digest(spec: str | Controller | Selection) -> str:

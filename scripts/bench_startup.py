@@ -73,15 +73,14 @@ EDITS = {
 }
 
 
-def _seconds(cmd: list[str], cache: Path, cwd: Path | None = None) -> tuple[float, str]:
-    """Wall seconds of ``cmd`` in a fresh process with ``cache`` as numba's cache, and its
-    output."""
+def _seconds(cmd: list[str], cache: Path, cwd: Path | None = None) -> float:
+    """Wall seconds of ``cmd`` in a fresh process with ``cache`` as numba's cache."""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
     start = time.perf_counter()
     done = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=cwd)
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(cmd[:4])} failed:\n{done.stderr[-2000:]}")
-    return time.perf_counter() - start, done.stdout + done.stderr
+    return time.perf_counter() - start
 
 
 def _first_step(root: Path, n: int, cache: Path, controller: str = "classical") -> float:
@@ -96,8 +95,7 @@ def _first_step(root: Path, n: int, cache: Path, controller: str = "classical") 
 
 def _cli(args: list[str], cache: Path, work: Path) -> float:
     cmd = [sys.executable, "-c", CLI, *args]
-    seconds, _ = _seconds(cmd, cache, cwd=work)
-    return seconds
+    return _seconds(cmd, cache, cwd=work)
 
 
 def measure(only: set[str], work: Path) -> list[tuple[str, float, float]]:
