@@ -260,14 +260,14 @@ def _apply(node: Any, path: str, meta: dict[str, dict], values: dict) -> None:
             _apply(child, sub, meta, values[raw_key])
 
 
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """YAML's safe loader, refusing a key given twice in one mapping (PyYAML keeps the last
-    one silently: a section written twice would lose the first)."""
+class _UniqueKeys:
+    """A YAML safe loader's mapping constructor that refuses a key given twice in one mapping
+    (PyYAML keeps the last one silently: a section written twice would lose the first)."""
 
     def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
         seen: set[Any] = set()
         for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=deep)
+            key = self.construct_object(key_node, deep=deep)  # type: ignore[attr-defined]
             try:
                 hash(key)
             except TypeError:
@@ -278,11 +278,26 @@ class _UniqueKeyLoader(yaml.SafeLoader):
                 line = key_node.start_mark.line + 1
                 raise ConfigError(f"line {line}: key {key!r} given twice in one mapping")
             seen.add(key)
-        return super().construct_mapping(node, deep=deep)
+        return super().construct_mapping(node, deep=deep)  # type: ignore[misc]
+
+
+class _UniqueKeyLoader(_UniqueKeys, yaml.SafeLoader):
+    """PyYAML's pure-Python safe loader, unique keys: its messages name what it found."""
+
+
+#: libyaml's parser where PyYAML has it (about 9 times faster on the parameter file); a file
+#: it refuses is parsed again by :class:`_UniqueKeyLoader` for the message, so that the
+#: message does not depend on whether libyaml is there
+_FastLoader = type("_FastLoader", (_UniqueKeys, getattr(yaml, "CSafeLoader", yaml.SafeLoader)),
+                   {})  # fmt: skip
 
 
 def parse_yaml(text: str, where: str) -> Any:
     """``text`` as YAML (safe, unique keys), or ConfigError naming ``where``."""
+    try:
+        return yaml.load(text, Loader=_FastLoader)
+    except (ConfigError, yaml.YAMLError, RecursionError):
+        pass
     try:
         return yaml.load(text, Loader=_UniqueKeyLoader)
     except ConfigError as exc:
@@ -410,6 +425,25 @@ def _deep_copy(node: dict) -> dict:
     return {k: _deep_copy(v) if isinstance(v, dict) else v for k, v in node.items()}
 
 
+#: the default parameter file's text → its leaves' specs and values (parsed once per text)
+_parsed: dict[str, tuple[dict[str, dict], dict]] = {}
+
+
+def _defaults() -> tuple[dict[str, dict], dict]:
+    """The default parameter file's leaf specs and nested values, copies of what its text
+    parses to (read on every call: an edited file is parsed again)."""
+    path = default_config_path()
+    text = read_text(path, "the parameter file")
+    if text not in _parsed:
+        meta: dict[str, dict] = {}
+        values: dict = {}
+        _parse_schema(parse_yaml(text, str(path)), "", meta, values)
+        _parsed.clear()
+        _parsed[text] = meta, values
+    meta, values = _parsed[text]
+    return dict(meta), _deep_copy(values)  # a leaf's spec is replaced, never changed in place
+
+
 def load_config(
     path: str | Path | None = None, overrides: Mapping[str, Any] | None = None
 ) -> Config:
@@ -419,9 +453,7 @@ def load_config(
     ``{value: ..., unit: ..., source: ...}`` mappings. ``overrides`` is a nested dict or
     uses dotted keys (``{"waves.hs": 0.1}``).
     """
-    meta: dict[str, dict] = {}
-    values: dict = {}
-    _parse_schema(_read_yaml(default_config_path()), "", meta, values)
+    meta, values = _defaults()
     if path is not None:
         user = _read_yaml(Path(path))
         if user is not None:
