@@ -22,6 +22,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from test_committed import SAMPLED
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text(encoding="utf-8")
@@ -61,26 +62,21 @@ REGENERATE = {
     "python scripts/layout_tables.py --out docs/design.md",
     "python scripts/error_budget.py --out baselines/results/error_budget",  # ~1 min
     "python scripts/record_episode.py --out docs",  # a 20 s episode, about 10 s
-    "python scripts/tune_controller.py --calibrate-ff --out baselines/results/tuning",  # ~2 min
-    "heave-gym evaluate --model agents/models/sac_residual/best_model.zip --pure-model "
-    "agents/models/sac_pure/best_model.zip --controllers enhanced --out "
-    "agents/models/sac_residual/evaluation",
-    "heave-gym evaluate --model agents/models/sac_residual/best_model.zip --randomize off "
-    "--controllers enhanced --out agents/models/sac_residual/evaluation_nominal",
-    "python scripts/tune_controller.py --controller enhanced --out "
-    "baselines/results/tuning_enhanced",  # ~2 min
     "python scripts/error_budget.py --controller enhanced --out "
     "baselines/results/error_budget_enhanced",  # ~1.5 min
     "heave-gym operability --controller enhanced --out baselines/results/operability_enhanced",
     "heave-gym faults --model agents/models/sac_residual/best_model.zip --model "
     "residual_faults=agents/models/sac_residual_faults/best_model.zip --out "
     "baselines/results/faults",
-    "heave-gym evaluate --model agents/models/sac_residual_faults/best_model.zip --controllers "
-    "classical --out agents/models/sac_residual_faults/evaluation",  # ~1 min
 }
 
 #: commands the README shows that this test does not run, and why
 NOT_RUN = {
+    **{
+        command: "2-4 min; tests/test_committed.py runs it with most of its episodes' results "
+        "taken from the committed files and a sample simulated again"
+        for command in SAMPLED
+    },
     "python scripts/bench_startup.py --only single,vector,edits": "compiles the kernels three "
     "times on empty caches, about 7 min on 2 CPUs; tests/test_cache.py checks its edits apply",
     "heave-gym train --warmup 5000 --out agents/models/sac_residual": "25 min of training",
@@ -98,10 +94,12 @@ NOT_RUN = {
     "tests/test_ray.py starts a two-node cluster",
     "ray start --address HEAD:6379": "needs a head node at HEAD",
     "heave-gym operability --executor ray --address HEAD:6379 --out results/operability_map": (
-        "needs a cluster at HEAD; tests/test_ray.py runs it on one"),
+        "needs a cluster at HEAD; tests/test_ray.py runs it on one"
+    ),
     "RAY_ADDRESS=HEAD:6379 heave-gym faults --executor ray": "needs a cluster at HEAD",
     "heave-gym sweep agents/campaigns/residual.yaml --address HEAD:6379 --storage /shared/tune": (
-        "needs a cluster at HEAD"),
+        "needs a cluster at HEAD"
+    ),
     "ray stop": "stops every Ray node of the machine, another test's included",
     "heave-gym sensitivity --out baselines/results/sensitivity": "25 min on 2 CPUs; "
     "tests/test_sensitivity.py runs a small study through the same command and resumes it",
@@ -109,9 +107,6 @@ NOT_RUN = {
     "tests/test_sensitivity.py maps both boxes small through the same command",
     "heave-gym robustness --box randomization --out baselines/results/robustness/"
     "randomization": "2 min; tests/test_sensitivity.py maps both boxes small",
-    "heave-gym evaluate --model agents/models/sac_residual_enhanced/best_model.zip "
-    "--controllers classical --out agents/models/sac_residual_enhanced/evaluation": "2 min; "
-    "the committed agent's evaluations run the same code",
 }
 
 #: the quick start installs: CI's own install runs the second, the wheel test the first
@@ -196,7 +191,7 @@ def _to_run() -> list[str]:
 
 def test_the_lists_here_name_readme_commands() -> None:
     commands = set(_commands())
-    stale = (set(NOT_RUN) | {QUICK_START} | REGENERATE | set(NEEDS) | set(NEEDS.values()))
+    stale = set(NOT_RUN) | {QUICK_START} | REGENERATE | set(NEEDS) | set(NEEDS.values())
     assert not stale - commands, f"listed here but not in the README: {stale - commands}"
 
 
@@ -215,8 +210,10 @@ LONG = {"python scripts/bench_cluster.py", "python scripts/tune_controller.py --
 
 @pytest.mark.parametrize(
     "command",
-    [pytest.param(c, marks=pytest.mark.slow) if c in REGENERATE | LONG or c in NEEDS else c
-     for c in _to_run()],
+    [
+        pytest.param(c, marks=pytest.mark.slow) if c in REGENERATE | LONG or c in NEEDS else c
+        for c in _to_run()
+    ],
 )
 def test_every_readme_command_runs_and_leaves_the_checkout_clean(command: str, copy: Path) -> None:
     if command in NEEDS:
