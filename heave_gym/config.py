@@ -19,8 +19,9 @@ bounds. Anything else raises :class:`ConfigError` naming the key path.
 
 from __future__ import annotations
 
+import difflib
 import math
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -46,6 +47,42 @@ PLANT_SECTIONS = ("manipulator", "hydraulics", "sensors")
 
 class ConfigError(ValueError):
     """A parameter file or override is malformed; the message names the key path."""
+
+
+class UnexpectedArgument(ConfigError, TypeError):
+    """A keyword argument a constructor does not take: a ``TypeError``, as Python raises for
+    one (what libraries that probe a constructor's arguments catch), and a
+    :class:`ConfigError`."""
+
+
+def check_arguments(owner: str, arguments: Sequence[str], overrides: Mapping[str, Any]) -> None:
+    """Refuse a keyword argument of ``owner`` (a constructor taking ``arguments`` and
+    parameter overrides ``section__leaf=value``) that is neither: an
+    :class:`UnexpectedArgument` naming it, the nearest argument or parameter, the arguments
+    and the parameter file's sections."""
+    if not overrides:
+        return
+    tree = _defaults()[1]
+    for name in overrides:
+        if name.replace("__", ".").split(".")[0] in tree:
+            continue
+        leaves = [key.replace(".", "__") for key in _leaf_keys(tree)]
+        near = difflib.get_close_matches(name, [*arguments, *leaves], n=1, cutoff=0.6)
+        hint = f"; did you mean {near[0]!r}?" if near else "."
+        raise UnexpectedArgument(
+            f"{owner}() got an unexpected keyword argument {name!r}{hint} It takes "
+            f"{', '.join(arguments)}, and parameter overrides section__leaf=value (sections: "
+            f"{', '.join(tree)})"
+        )
+
+
+def _leaf_keys(tree: dict, prefix: str = "") -> list[str]:
+    """The dotted keys of the leaves of a nested values tree."""
+    keys = []
+    for key, value in tree.items():
+        dotted = f"{prefix}{key}"
+        keys += _leaf_keys(value, f"{dotted}.") if isinstance(value, dict) else [dotted]
+    return keys
 
 
 def default_config_path() -> Path:

@@ -13,10 +13,14 @@ import numpy as np
 from gymnasium.error import ResetNeeded
 
 from heave_gym.batch import FAILURE, EnvBatch
-from heave_gym.config import Config, ConfigError, load_config
+from heave_gym.config import Config, ConfigError, check_arguments, load_config
 from heave_gym.controllers import Controller
 
-__all__ = ["HeaveCompEnv", "make_config"]
+__all__ = ["ARGUMENTS", "HeaveCompEnv", "make_config"]
+
+#: the env's own keyword arguments; any other names a parameter (``section__leaf=value``)
+ARGUMENTS = ("config", "residual_mode", "residual_scale", "classical", "sea_state",
+             "randomize", "controller", "render_mode")  # fmt: skip
 
 
 def make_config(
@@ -138,6 +142,10 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
     | render_mode    | None    | "rgb_array" or "human" (a side view, below)               |
     | **overrides    |         | parameters by key, ``__`` for dots: ``sim__dt_agent=0.04`` |
 
+    A keyword that is neither an argument nor a section of the parameter file raises a
+    ``TypeError`` naming the nearest argument or parameter, as Python does for an unexpected
+    argument (:class:`heave_gym.config.UnexpectedArgument`, also a ``ConfigError``).
+
     ``reset(seed=s)`` seeds ``self.np_random``, from which each episode draws its wave seed
     (from 100000 up: held-out evaluation seeds lie below). ``options``: ``{"wave_seed": k}``
     fixes the episode seed (waves, sensor noise, randomisation and random faults),
@@ -189,6 +197,7 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode: {render_mode!r} is not one of rgb_array, human")
+        check_arguments("HeaveCompEnv", ARGUMENTS, overrides)
         self.config = make_config(config, overrides)
         self.batch = EnvBatch(
             self.config, 1, residual_mode=residual_mode, residual_scale=residual_scale,

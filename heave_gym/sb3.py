@@ -18,7 +18,7 @@ from gymnasium.utils import seeding
 from stable_baselines3.common.vec_env import VecEnv
 
 from heave_gym.batch import EnvBatch
-from heave_gym.config import Config
+from heave_gym.config import Config, check_arguments
 from heave_gym.env import make_config
 
 __all__ = ["HeaveCompVecEnv"]
@@ -34,6 +34,7 @@ class HeaveCompVecEnv(VecEnv):
         **kwargs: Any,
     ) -> None:
         overrides = {k: v for k, v in kwargs.items() if k not in _BATCH_ARGS}
+        check_arguments("HeaveCompVecEnv", ("num_envs", "config", *_BATCH_ARGS), overrides)
         self.config = make_config(config, overrides)
         self.batch = EnvBatch(self.config, int(num_envs),
                               **{k: v for k, v in kwargs.items() if k in _BATCH_ARGS})  # fmt: skip

@@ -15,6 +15,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium.vector import AutoresetMode
 
 import heave_gym
 from heave_gym import core, simulation
@@ -403,6 +404,55 @@ def test_vector_env_equals_single_envs_with_autoreset() -> None:
         np.testing.assert_array_equal(np.array(rows["reward"])[:, i], ref[i]["reward"])
         np.testing.assert_array_equal(np.array(rows["done"])[:, i], ref[i]["done"])
     assert np.array(rows["done"]).sum() >= 2 * n  # autoreset really happened
+
+
+@pytest.mark.parametrize("mode", list(AutoresetMode), ids=lambda m: m.name)
+def test_each_autoreset_mode_gives_what_gymnasiums_sync_vector_env_gives(mode) -> None:
+    """The batched env in each of Gymnasium's autoreset modes against Gymnasium's own
+    SyncVectorEnv of single envs in that mode: observations, rewards, endings, the final
+    observations of SAME_STEP, masked resets (DISABLED's way), bit for bit."""
+    n, steps = 3, 50
+    kwargs = {k.replace(".", "__"): v for k, v in SHORT.items()}
+    ours = gym.make_vec("HeaveComp-v0", n, "vector_entry_point", autoreset_mode=mode, **kwargs)
+    ref = gym.make_vec("HeaveComp-v0", n, "sync", vector_kwargs={"autoreset_mode": mode},
+                       **kwargs)  # fmt: skip
+    assert ours.autoreset_mode == mode and ours.metadata["autoreset_mode"] == mode
+    actions = np.random.default_rng(1).uniform(-1, 1, (steps, n, 3))
+    np.testing.assert_array_equal(ours.reset(seed=10)[0], ref.reset(seed=10)[0])
+    ended = 0
+    for k, a in enumerate(actions):
+        if k == 7:  # the second env starts again: its episodes end at other steps
+            mask = np.array([False, True, False])
+            np.testing.assert_array_equal(ours.reset(options={"reset_mask": mask})[0],
+                                          ref.reset(options={"reset_mask": mask})[0])  # fmt: skip
+        got, want = ours.step(a), ref.step(a)
+        for name, x, y in zip(("obs", "reward", "terminated", "truncated"), got[:4], want[:4],
+                              strict=True):  # fmt: skip
+            np.testing.assert_array_equal(x, y, err_msg=name)
+        done = got[2] | got[3]
+        ended += int(done.sum())
+        if mode == AutoresetMode.SAME_STEP:
+            np.testing.assert_array_equal(got[4].get("_final_obs", np.zeros(n, bool)),
+                                          want[4].get("_final_obs", np.zeros(n, bool)))  # fmt: skip
+            for i in np.flatnonzero(done):
+                np.testing.assert_array_equal(got[4]["final_obs"][i], want[4]["final_obs"][i])
+        if mode == AutoresetMode.DISABLED and done.any():
+            with pytest.raises(gym.error.ResetNeeded, match="reset_mask"):
+                ours.step(a)
+            np.testing.assert_array_equal(ours.reset(options={"reset_mask": done})[0],
+                                          ref.reset(options={"reset_mask": done})[0])  # fmt: skip
+    assert ended >= 2 * n
+
+
+def test_a_bad_autoreset_mode_or_reset_mask_is_named() -> None:
+    with pytest.raises(ValueError, match="autoreset_mode: 'sometimes' is not one of"):
+        HeaveCompVectorEnv(2, autoreset_mode="sometimes")
+    envs = HeaveCompVectorEnv(2)
+    envs.reset(seed=0)
+    for mask, error in (([True, False], TypeError), (np.zeros(2, bool), ValueError),
+                        (np.ones(3, bool), ValueError)):  # fmt: skip
+        with pytest.raises(error, match="reset_mask"):
+            envs.reset(options={"reset_mask": mask})
 
 
 @pytest.mark.parametrize("faulty", [False, True])

@@ -4,6 +4,7 @@ enters, with nothing changed."""
 
 from __future__ import annotations
 
+import importlib
 import json
 import math
 import socket
@@ -155,6 +156,29 @@ def test_bad_env_arguments_name_the_argument(kwargs, needle) -> None:
     with pytest.raises(ValueError) as info:  # ConfigError is a ValueError
         gym.make("HeaveComp-v0", **kwargs)
     assert needle in _one_line(info.value)
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda **kw: gym.make("HeaveComp-v0", **kw),
+        lambda **kw: gym.make_vec("HeaveComp-v0", 2, "vector_entry_point", **kw),
+        lambda **kw: gym.make_vec("HeaveComp-v0", 2, vectorization_mode="sync", **kw),
+        lambda **kw: importlib.import_module("heave_gym.sb3").HeaveCompVecEnv(2, **kw),
+    ],
+    ids=["make", "make_vec", "make_vec_sync", "sb3"],
+)
+def test_an_unknown_keyword_is_a_type_error_with_the_nearest_argument(make) -> None:
+    """Python's convention (what TorchRL's GymEnv probes with ``frameskip=``), and still a
+    ConfigError; a misspelt argument gets the nearest one."""
+    with pytest.raises(TypeError, match="unexpected keyword argument 'frameskip'") as info:
+        make(frameskip=4)
+    assert isinstance(info.value, ConfigError) and "sea_state" in str(info.value)
+    with pytest.raises(ConfigError, match="'sea_stat'; did you mean 'sea_state'"):
+        make(sea_stat="rough")
+    with pytest.raises(TypeError, match="did you mean 'sim__dt_agent'"):
+        make(sim_dt_agent=0.02)
+    make(sim__dt_agent=0.04).close()  # a parameter override is an argument
 
 
 # --- controllers: files that fail, names that cannot be taken --------------------------------

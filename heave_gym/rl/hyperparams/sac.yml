@@ -1,7 +1,7 @@
 # SAC hyperparameters for heave-gym, in the RL Baselines3 Zoo layout (env id → keys the zoo
 # reads: n_timesteps, policy, n_envs, policy_kwargs as a string, then the algorithm's kwargs).
 # `heave-gym train --algo sac` reads this file; the zoo reads it unchanged with
-#   python -m rl_zoo3.train --algo sac --env heave_gym:HeaveComp-v0 --conf-file heave_gym/hyperparams/sac.yml
+#   python -m rl_zoo3.train --algo sac --env HeaveComp-v0 --gym-packages heave_gym --conf-file heave_gym/rl/hyperparams/sac.yml
 HeaveComp-v0:
   n_timesteps: !!float 3e5
   policy: 'MlpPolicy'
