@@ -1,5 +1,6 @@
 """The package as a user installs it: a wheel in a fresh virtual environment, run outside the
-checkout, first without and then with the ``rl`` extra (progress bars on, as typed).
+checkout, first without and then with the ``rl`` extra (progress bars on, as typed), with the
+lowest Gymnasium the package declares (the suite's own environment has the newest).
 
 Slow (an install of numba, and later of torch and stable-baselines3, from pip's cache or the
 registry, and a cold compile of the kernels), so it runs once, in CI, as one test.
@@ -8,6 +9,7 @@ registry, and a cold compile of the kernels), so it runs once, in CI, as one tes
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -15,6 +17,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+#: the lowest Gymnasium the package declares, from its dependencies (``gymnasium>=X``)
+LOWEST_GYMNASIUM = re.search(r'"gymnasium>=([\d.]+)', (ROOT / "pyproject.toml").read_text())[1]
 
 
 def _run(args: list[str], cwd: Path, env: dict[str, str], timeout: float = 900):
@@ -40,10 +44,11 @@ def test_wheel_in_a_fresh_venv(tmp_path: Path) -> None:
     _ok(_run([sys.executable, "-m", "venv", str(venv)], tmp_path, env))
     env["PATH"] = f"{venv / 'bin'}{os.pathsep}{env['PATH']}"
     pip = [str(venv / "bin" / "python"), "-m", "pip", "install", "-q"]
-    _ok(_run([*pip, str(wheel)], work, env))
+    _ok(_run([*pip, str(wheel), f"gymnasium=={LOWEST_GYMNASIUM}"], work, env))
 
-    where = _ok(_run(["python", "-c", "import heave_gym; print(heave_gym.__file__)"], work, env))
-    assert str(venv) in where and str(ROOT) not in where
+    where = _ok(_run(["python", "-c", "import gymnasium, heave_gym; print(heave_gym.__file__, "
+                      "gymnasium.__version__)"], work, env))  # fmt: skip
+    assert str(venv) in where and str(ROOT) not in where and LOWEST_GYMNASIUM in where
     out = _ok(_run(["heave-gym", "benchmark", "--seeds", "1", "--duration", "6",
                     "--controllers", "classical"], work, env))  # fmt: skip
     assert out.count("heave-gym: compiling the closed loop") == 1  # the cold cache says so
