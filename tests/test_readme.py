@@ -47,7 +47,7 @@ SMALL = {
     "heave-gym faults": "--kinds mru_zero --seeds 1 --duration 8 --onset 6 --fault-duration 1",
     "heave-gym faults --kinds": "--seeds 1 --duration 8 --onset 6 --fault-duration 1",
     "heave-gym sweep agents/campaigns/residual.yaml --list": "",
-    "python scripts/bench_cluster.py": "--repeats 1 --seeds 1 --duration 6",
+    "python scripts/bench_cluster.py": "--repeats 1 --seeds 1 --duration 6 --hs 2 --t1 6,8",
     "heave-gym sensitivity": "--trajectories 1 --sobol-factors 2 --sobol-samples 2 --seeds 1 "
     "--duration 8",
     "heave-gym robustness": "--samples 3 --seeds 1 --duration 8",
