@@ -24,6 +24,8 @@ from pathlib import Path
 import pytest
 from test_committed import SAMPLED
 
+from heave_gym.controllers import names
+
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text(encoding="utf-8")
 BIN = Path(sys.executable).parent
@@ -54,7 +56,8 @@ SMALL = {
 }
 
 #: commands that regenerate committed results with their ``--out``: run as written (the
-#: committed bytes must come back); the sweeps resume from their committed runs
+#: committed bytes must come back); the sweeps resume from their committed runs, but for a
+#: sample of them (:func:`_forget_runs`), which they simulate again
 REGENERATE = {
     "heave-gym benchmark --out baselines/results/benchmark",
     "heave-gym operability --out baselines/results/operability",
@@ -195,6 +198,21 @@ def test_the_lists_here_name_readme_commands() -> None:
     assert not stale - commands, f"listed here but not in the README: {stale - commands}"
 
 
+def _forget_runs(command: str, copy: Path) -> list[Path]:
+    """Delete, in the copy, the first, middle and last run file of a regeneration's committed
+    sweep that a controller ran (a policy's episodes, simulated again in a smaller batch,
+    could differ in their last bits): the command simulates them again, and the copy is clean
+    only if they come back byte for byte."""
+    words = shlex.split(command)
+    runs = copy / words[words.index("--out") + 1] / "runs"
+    known = {*names(), "passive"}
+    found = sorted(p for p in runs.rglob("*.json") if p.parent.name in known)
+    picked = list(dict.fromkeys([found[0], found[len(found) // 2], found[-1]])) if found else []
+    for path in picked:
+        path.unlink()
+    return picked
+
+
 def _run_checked(command: str, copy: Path) -> None:
     if "pip install" in command:  # the first quick start: the wheel test installs it
         command = command.split("&&")[-1].strip().removeprefix(".venv/bin/")
@@ -218,7 +236,9 @@ LONG = {"python scripts/bench_cluster.py", "python scripts/tune_controller.py --
 def test_every_readme_command_runs_and_leaves_the_checkout_clean(command: str, copy: Path) -> None:
     if command in NEEDS:
         _run_checked(NEEDS[command], copy)
+    forgotten = _forget_runs(command, copy) if command in REGENERATE else []
     _run_checked(command, copy)
+    assert all(path.exists() for path in forgotten), "a deleted run was not simulated again"
     status = subprocess.run(["git", "status", "--porcelain"], cwd=copy, check=True,
                             capture_output=True, text=True).stdout  # fmt: skip
     assert status == "", f"{command} changed committed files:\n{status}"
