@@ -13,7 +13,8 @@ physics tick's 96 s in the inliner, then lowering the inlined IR; the LLVM passe
 seconds): 125 s to the first step on a 2-core machine. With LLVM inlining everywhere the first
 step takes 33 s, but the step itself 4-8 % longer; with the integrator's kernels IR-inlined
 and the others LLVM-inlined, 46 s and within 1-3 % (``scripts/bench_env.py --against``, one
-core, paired; the numbers are the same bit for bit either way).
+core, paired; the numbers are the same bit for bit either way); 35 s since the fixed-step
+stepper compiles only for a loop that takes it (:func:`heave_gym.core.physics_tick`).
 
 ``tick``: the once-per-controller-tick stages (sensors, controller, one tick of RK4 steps, the
 tick log), compiled as functions of their own and called: inlined, each use of an array
@@ -317,11 +318,11 @@ def keep_alive(typingctx: Any, owner: Any) -> Any:
     return types.none(owner), codegen
 
 #: measured (``scripts/bench_startup.py``, README Performance) on a 2-core machine: the first
-#: closed-loop entry point a process compiles takes about 44 s from the process's start to its
+#: closed-loop entry point a process compiles takes about 35 s from the process's start to its
 #: first step (the per-tick stages it calls compile with it, and the paper's controller); each
-#: other one then about 8 s (the vector env on an empty cache takes 8 s longer than the single
+#: other one then about 5 s (the vector env on an empty cache takes 5 s longer than the single
 #: env)
-COMPILE_SECONDS = {"first": 44, "second": 8}
+COMPILE_SECONDS = {"first": 35, "second": 5}
 #: what each entry point is, for the notice
 ENTRY_MEANING = {"step": "the single env's step", "threaded": "the threaded batch loop",
                  "serial": "the serial loop"}  # fmt: skip

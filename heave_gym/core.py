@@ -527,6 +527,9 @@ class StepParams(NamedTuple):
     dt_min: float  # s, adaptive: the smallest step
     tolerance: float  # adaptive: the local error tolerance (:func:`error_weights`); 0: fixed
     pressure_tolerance: float  # Pa, adaptive: the pressures' local error tolerance
+    #: adaptive: None; fixed: ``n_sub``. A type tells the two apart, so that numba compiles
+    #: the fixed steps only for a loop that takes them (:func:`physics_tick`)
+    fixed: int | None
 
 
 @tick
@@ -541,13 +544,15 @@ def physics_tick(
     dt_ctrl: float,
     n_sub: int,
     dt_min: float,
-    tolerance: float,
+    fixed: int | None,
     ws: Workspace,
 ) -> None:
     """Controller tick ``k``'s physics: :func:`adaptive_tick` (its error weights in ``ws.w``,
-    :func:`error_weights`), or with ``tolerance`` 0 ``n_sub`` fixed steps of
-    :func:`rk4_tick`; ``st`` (the :data:`STEPPER` row) counts them."""
-    if tolerance > 0.0:
+    :func:`error_weights`), or with ``fixed`` steps (:class:`StepParams`) ``n_sub`` steps of
+    :func:`rk4_tick`; ``st`` (the :data:`STEPPER` row) counts them. With ``fixed`` None numba
+    prunes the other branch by the argument's type: the adaptive loop, the default, compiles
+    no fixed stepper."""
+    if fixed is None:
         adaptive_tick(x, st, table, k, u, mech, hyd, dt_ctrl, dt_ctrl / n_sub, dt_min, ws)
     else:
         rk4_tick(x, table, k, u, mech, hyd, dt_ctrl, n_sub, ws)
@@ -565,6 +570,7 @@ class PlantParams(NamedTuple):
     dt_min: float
     tolerance: float
     pressure_tolerance: float
+    fixed: int | None
 
 
 @entry
@@ -583,7 +589,7 @@ def _advance_one(
         for i in range(3):
             uk[i] = ue[k, i]
         physics_tick(xe, se, table, k, uk, mech, rows, p.dt_ctrl, p.n_sub, p.dt_min,
-                     p.tolerance, ws)  # fmt: skip
+                     p.fixed, ws)  # fmt: skip
     keep_alive(owned)
 
 
@@ -704,6 +710,7 @@ class LoopParams(NamedTuple):
     dt_min: float
     tolerance: float
     pressure_tolerance: float
+    fixed: int | None
 
 
 class LoopInput(NamedTuple):
@@ -772,7 +779,7 @@ def closed_loop_member(
         step(yk, res, cp, cs, u)
         if faulty:
             faults.command(fp, fs, u, u_valve)
-        physics_tick(x, st, table, k, u_valve, mech, rows, dt_ctrl, n_sub, dt_min, tol, ws)
+        physics_tick(x, st, table, k, u_valve, mech, rows, dt_ctrl, n_sub, dt_min, p.fixed, ws)
         s.clock[e] += 1.0
         _log_tick(x, table, k, cs, target, mech, q, log)
         if not finite(x):

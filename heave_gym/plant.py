@@ -75,7 +75,8 @@ class Plant:
         adaptive = sim.stepping == "adaptive"
         self.stepping = core.StepParams(self.n_sub, float(sim.dt_min),
                                         float(sim.tolerance) if adaptive else 0.0,
-                                        float(sim.pressure_tolerance))  # fmt: skip
+                                        float(sim.pressure_tolerance),
+                                        None if adaptive else self.n_sub)  # fmt: skip
         nominal_hyd = pack_hydraulics(config, self.manipulator.strokes)
         if not adaptive:
             check_fixed_step(config, nominal_hyd)

@@ -80,8 +80,8 @@ NOT_RUN = {
         "taken from the committed files and a sample simulated again"
         for command in SAMPLED
     },
-    "python scripts/bench_startup.py --only single,vector,edits": "compiles the kernels three "
-    "times on empty caches, about 7 min on 2 CPUs; tests/test_cache.py checks its edits apply",
+    "python scripts/bench_startup.py": "compiles the kernels on an empty cache for each entry "
+    "point and edit, about 4 min on 2 CPUs; tests/test_cache.py checks its edits apply",
     "heave-gym train --warmup 5000 --out agents/models/sac_residual": "25 min of training",
     "heave-gym train --pure --out agents/models/sac_pure": "25 min of training",
     "heave-gym train --controller enhanced --warmup 5000 --out "
