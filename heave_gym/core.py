@@ -523,12 +523,12 @@ def adaptive_tick(
 class StepParams(NamedTuple):
     """How the physics steps are sized (scalars, part of the entry points' bundles)."""
 
-    n_sub: int  # fixed: RK4 steps per tick; adaptive: the largest step is dt_ctrl / n_sub
+    n_sub: int  # dt_ctrl / dt_phys; adaptive: the largest step is dt_ctrl / n_sub
     dt_min: float  # s, adaptive: the smallest step
     tolerance: float  # adaptive: the local error tolerance (:func:`error_weights`); 0: fixed
     pressure_tolerance: float  # Pa, adaptive: the pressures' local error tolerance
-    #: adaptive: None; fixed: ``n_sub``. A type tells the two apart, so that numba compiles
-    #: the fixed steps only for a loop that takes them (:func:`physics_tick`)
+    #: adaptive: None; fixed: the RK4 steps per tick (``n_sub``). A type tells the two apart,
+    #: so that numba compiles the fixed steps only for a loop that takes them (:func:`physics_tick`)
     fixed: int | None
 
 
@@ -548,15 +548,15 @@ def physics_tick(
     ws: Workspace,
 ) -> None:
     """Controller tick ``k``'s physics: :func:`adaptive_tick` (its error weights in ``ws.w``,
-    :func:`error_weights`), or with ``fixed`` steps (:class:`StepParams`) ``n_sub`` steps of
-    :func:`rk4_tick`; ``st`` (the :data:`STEPPER` row) counts them. With ``fixed`` None numba
-    prunes the other branch by the argument's type: the adaptive loop, the default, compiles
-    no fixed stepper."""
+    :func:`error_weights`), or ``fixed`` steps of :func:`rk4_tick` (:class:`StepParams`);
+    ``st`` (the :data:`STEPPER` row) counts them. With ``fixed`` None numba prunes the other
+    branch by the argument's type: the adaptive loop, the default, compiles no fixed
+    stepper."""
     if fixed is None:
         adaptive_tick(x, st, table, k, u, mech, hyd, dt_ctrl, dt_ctrl / n_sub, dt_min, ws)
     else:
-        rk4_tick(x, table, k, u, mech, hyd, dt_ctrl, n_sub, ws)
-        st[ST.STEPS] += n_sub
+        rk4_tick(x, table, k, u, mech, hyd, dt_ctrl, fixed, ws)
+        st[ST.STEPS] += fixed
 
 
 class PlantParams(NamedTuple):

@@ -134,10 +134,7 @@ class HeaveCompVectorEnv(gym.vector.VectorEnv):
         mask = self._reset_mask(options.pop("reset_mask", None))
         self.batch.check_options(options)  # a refused reset changes nothing
         infos: dict[str, Any] = {}
-        if mask is None:
-            obs = np.empty((self.num_envs, *self.single_observation_space.shape), np.float32)
-        else:  # the others keep their last observation
-            obs = self._obs.copy()
+        obs = self._obs.copy()  # a masked reset: the others keep their last observation
         for i, s in enumerate(seed_list(seed, self.num_envs)):
             if mask is not None and not mask[i]:
                 continue
@@ -183,7 +180,7 @@ class HeaveCompVectorEnv(gym.vector.VectorEnv):
             self._obs = obs.copy()
             return obs, reward, terminated, truncated, self._step_info(arrays, live)
         done, self._autoreset = self._autoreset, np.zeros(self.num_envs, bool)
-        infos = self._step_info(arrays, ~done)  # the reset's info for the others
+        infos = self._step_info(arrays, ~done)  # the step's info; the reset's for the done
         final_obs = np.full(self.num_envs, None, object)
         for i in np.flatnonzero(done):
             final_obs[i] = obs[i].copy()

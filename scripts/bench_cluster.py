@@ -25,6 +25,7 @@ import time
 from pathlib import Path
 
 from heave_gym.benchmark import operability_cell, operability_key, run_sweep
+from heave_gym.cli.options import floats
 from heave_gym.config import load_config
 from heave_gym.evaluation import split_seeds
 from heave_gym.executors import Local, RayTasks
@@ -48,21 +49,14 @@ def sweep(
         return time.perf_counter() - start
 
 
-def _floats(text: str) -> list[float]:
-    try:
-        return [float(v) for v in text.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected numbers, comma-separated: {text!r}") from None
-
-
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--seeds", type=int, default=3, help="held-out seeds per cell (default 3)")
     p.add_argument("--duration", type=float, default=None, help="episode s (default 60)")
-    p.add_argument("--hs", type=_floats, default=HS, help="significant wave heights, m "
+    p.add_argument("--hs", type=floats, default=HS, help="significant wave heights, m "
                    "(default the map's, 1-6)")  # fmt: skip
-    p.add_argument("--t1", type=_floats, default=T1, help="mean wave periods, s (default "
+    p.add_argument("--t1", type=floats, default=T1, help="mean wave periods, s (default "
                    "the map's, 5-10)")  # fmt: skip
     args = p.parse_args()
     import ray
