@@ -13,8 +13,11 @@ physics tick's 96 s in the inliner, then lowering the inlined IR; the LLVM passe
 seconds): 125 s to the first step on a 2-core machine. With LLVM inlining everywhere the first
 step takes 33 s, but the step itself 4-8 % longer; with the integrator's kernels IR-inlined
 and the others LLVM-inlined, 46 s and within 1-3 % (``scripts/bench_env.py --against``, one
-core, paired; the numbers are the same bit for bit either way); 35 s since the fixed-step
-stepper compiles only for a loop that takes it (:func:`heave_gym.core.physics_tick`).
+core, paired; the numbers are the same bit for bit either way). The fixed-step stepper and
+the fault hooks compile only for a loop that takes them (:func:`heave_gym.core.physics_tick`,
+:attr:`heave_gym.core.LoopParams.hooks`), and the loop copies rows with loops, not slice
+assignments (each array type's shape check compiles its error message, ~1.5 s): 27 s to the
+first step.
 
 ``tick``: the once-per-controller-tick stages (sensors, controller, one tick of RK4 steps, the
 tick log), compiled as functions of their own and called: inlined, each use of an array
@@ -248,6 +251,11 @@ class StampedCache(caching.FunctionCache):
         """Whether the cache holds a compiled version of the function as it is now."""
         return bool(self._index()._load_index())
 
+    def signatures(self) -> list[tuple]:
+        """The argument types of each compiled version the cache holds of the function as it
+        is now."""
+        return [key[0] for key in self._index()._load_index()]
+
 
 def stamped(**options: Any) -> Callable[[Callable[..., Any]], Any]:
     """numba's ``njit(**options)``, cached under :func:`function_stamp` (:class:`StampedCache`)."""
@@ -318,20 +326,33 @@ def keep_alive(typingctx: Any, owner: Any) -> Any:
     return types.none(owner), codegen
 
 #: measured (``scripts/bench_startup.py``, README Performance) on a 2-core machine: the first
-#: closed-loop entry point a process compiles takes about 35 s from the process's start to its
+#: closed-loop entry point a process compiles takes about 27 s from the process's start to its
 #: first step (the per-tick stages it calls compile with it, and the paper's controller); each
-#: other one then about 5 s (the vector env on an empty cache takes 5 s longer than the single
-#: env)
-COMPILE_SECONDS = {"first": 35, "second": 5}
+#: other one then about 3 s (the vector env on an empty cache takes 1-3 s longer than the
+#: single env); an entry point's version with the fault hooks about 8 s
+COMPILE_SECONDS = {"first": 27, "second": 3, "hooks": 8}
 #: what each entry point is, for the notice
 ENTRY_MEANING = {"step": "the single env's step", "threaded": "the threaded batch loop",
                  "serial": "the serial loop"}  # fmt: skip
-_notice = {"given": False}
+_notice = {"given": False, "hooks": False}
 
 
-def _cached(dispatcher: Any) -> bool:
-    """Whether the on-disk cache holds a compiled version of ``dispatcher`` as it is now."""
-    return bool(dispatcher._cache.holds_any())
+def _cached(dispatcher: Any, hooks: bool = False) -> bool:
+    """Whether the on-disk cache holds a compiled version of ``dispatcher`` as it is now; with
+    ``hooks``, one that runs the fault hooks (:attr:`heave_gym.core.LoopParams.hooks`)."""
+    if not hooks:
+        return bool(dispatcher._cache.holds_any())
+    return any(_runs_hooks(signature) for signature in dispatcher._cache.signatures())
+
+
+def _runs_hooks(signature: tuple) -> bool:
+    """Whether an entry point's argument types hold a :class:`heave_gym.core.LoopParams` whose
+    ``hooks`` is a boolean (not None: a loop compiled with the fault hooks)."""
+    from heave_gym.core import LoopParams
+
+    size = len(LoopParams._fields)
+    return any(isinstance(t, types.BaseTuple) and len(t) == size and t[size - 1] == types.boolean
+               for t in signature)  # fmt: skip
 
 
 def entry_points() -> dict[str, Any]:
@@ -357,18 +378,23 @@ def stages() -> Any:
 ENV_ENTRIES = ("step", "threaded")
 
 
-def kernels_cached(names: tuple[str, ...] = ENV_ENTRIES) -> bool:
+def kernels_cached(names: tuple[str, ...] = ENV_ENTRIES, hooks: bool = False) -> bool:
     """Whether numba's cache holds the named entry points (:func:`entry_points`) for the
-    package's source as it is now."""
+    package's source as it is now (with ``hooks``, their versions with the fault hooks)."""
     entries = entry_points()
-    return all(_cached(entries[name]) for name in names)
+    return all(_cached(entries[name], hooks) for name in names)
 
 
-def compile_notice(*names: str) -> None:
+def compile_notice(*names: str, hooks: bool = False) -> None:
     """Print to stderr, once per process, what is about to compile and for about how long,
     when the cache lacks one of the named entry points (:func:`entry_points`) the caller is
     about to call; the estimate (:data:`COMPILE_SECONDS`) counts the per-tick stages when
-    they are not cached (:func:`stages`) and each missing entry."""
+    they are not cached (:func:`stages`) and each missing entry. With ``hooks``: a batch's
+    first episode with faults, about to call the loop with the fault hooks (once per process
+    too)."""
+    if hooks:
+        _hooks_notice(names)
+        return
     if _notice["given"]:
         return
     entries = entry_points()
@@ -378,13 +404,28 @@ def compile_notice(*names: str) -> None:
         what = " and ".join(ENTRY_MEANING[name] for name in missing)
         if not _cached(stages()):
             seconds += COMPILE_SECONDS["first"] - COMPILE_SECONDS["second"]
-            what = f"the closed loop (physics, sensors, faults, controller) for {what}"
+            what = f"the closed loop (physics, sensors, controller) for {what}"
         _notice["given"] = True
         print(f"heave-gym: compiling {what}, about {seconds} s on a 2-core machine, once per "
               "install and after an edit to the compiled code (later runs load it from the "
               "cache)", file=sys.stderr, flush=True)  # fmt: skip
 
 
+def _hooks_notice(names: tuple[str, ...]) -> None:
+    """:func:`compile_notice` for the loops with the fault hooks."""
+    if _notice["hooks"]:
+        return
+    entries = entry_points()
+    missing = [name for name in names if not _cached(entries[name], hooks=True)]
+    if missing:
+        _notice["hooks"] = True
+        what = " and ".join(ENTRY_MEANING[name] for name in missing)
+        seconds = len(missing) * COMPILE_SECONDS["hooks"]
+        print(f"heave-gym: compiling the fault hooks into {what}, about {seconds} s on a 2-core "
+              "machine, once per install and after an edit to the compiled code",
+              file=sys.stderr, flush=True)  # fmt: skip
+
+
 def quiet_compile_notice() -> None:
     """No notice in this process (a worker whose parent has given it)."""
-    _notice["given"] = True
+    _notice["given"] = _notice["hooks"] = True

@@ -88,7 +88,8 @@ class EnvBatch:
         envs = range(n_envs) if plant is not None else range(1)  # rows differ only if given
         faults.check_plants(config, lambda: [p for e in envs for p in extreme_plants(
             config, self.randomize, sim.base_mech[e], sim.base_hyd[e], sim.base_sp[e])])
-        compile_notice("step" if n_envs == 1 else "threaded")  # what advance() calls
+        self.sim.entry = "step" if n_envs == 1 else "threaded"  # what advance() calls
+        compile_notice(self.sim.entry)
         self.sim.cp[:] = self.task.controller_rows(self.sim.cp, self.sim.controller)
         self._residual = self.task.residual_entries(self.sim.res)  # where the actions go
         self.dt = float(config.sim.dt_agent)

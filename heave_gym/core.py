@@ -29,7 +29,7 @@ import numpy as np
 from numba import prange
 
 from heave_gym import faults
-from heave_gym._jit import borrow, entry, entry_parallel, ir_kernel, keep_alive, tick
+from heave_gym._jit import borrow, entry, entry_parallel, ir_kernel, keep_alive, kernel, tick
 from heave_gym.controller import global_tool_position
 from heave_gym.controllers import RP, as_controller
 from heave_gym.dynamics import base_frame_acceleration, cylinder_geometry, mass_bias_terms
@@ -711,6 +711,9 @@ class LoopParams(NamedTuple):
     tolerance: float
     pressure_tolerance: float
     fixed: int | None
+    #: None while no episode of the batch has had faults: a type, so that numba compiles the
+    #: fault hooks only for a loop that runs them (:func:`fault_update`); True once one has
+    hooks: bool | None
 
 
 class LoopInput(NamedTuple):
@@ -718,6 +721,84 @@ class LoopInput(NamedTuple):
 
     tables: np.ndarray  # (N, n+1, 6) the base at the ticks: filled from the waves, or given
     res: np.ndarray  # (N, N_RES) the residual, held over the call
+
+
+@kernel
+def copy_row(dst: np.ndarray, src: np.ndarray) -> None:
+    """``dst[:] = src`` for rows of one length, as a loop: numba's slice assignment compiles a
+    shape check with its error message for each array type, about 1.5 s each on a cold start."""
+    for i in range(dst.shape[0]):
+        dst[i] = src[i]
+
+
+@kernel
+def copy_rows(dst: np.ndarray, src: np.ndarray) -> None:
+    """:func:`copy_row` for 2-d arrays of one shape."""
+    for i in range(dst.shape[0]):
+        copy_row(dst[i], src[i])
+
+
+# --- the fault hooks (heave_gym.faults), compiled only for a loop that runs them ------------
+# ``hooks`` is None (a type) for a batch that has had no faults: numba prunes each hook's body
+# by the argument's type, so the default loop compiles none of heave_gym.faults' kernels
+
+
+@kernel
+def fault_start(
+    hooks: bool | None, fp: np.ndarray, fs: np.ndarray, mech: np.ndarray, hyd: np.ndarray,
+    mech_w: np.ndarray, hyd_w: np.ndarray,
+) -> bool:  # fmt: skip
+    """The working rows with the active plant faults applied (:func:`heave_gym.faults.apply_rows`;
+    the caller has copied the episode's rows into them); whether the episode has faults (they
+    fill the first slots)."""
+    if hooks is None:
+        return False
+    faults.apply_rows(fp, fs, mech, hyd, mech_w, hyd_w)
+    return fp.shape[0] > 0 and fp[0, faults.FP.KIND] > 0.0
+
+
+@kernel
+def fault_update(
+    hooks: bool | None, faulty: bool, fp: np.ndarray, fs: np.ndarray, t: float, half: float,
+    x: np.ndarray, mech: np.ndarray, hyd: np.ndarray, mech_w: np.ndarray, hyd_w: np.ndarray,
+) -> bool:  # fmt: skip
+    """The faults active on the tick starting at ``t`` (:func:`heave_gym.faults.update`) of an
+    episode with faults (``faulty``, :func:`fault_start`); when a plant fault started or
+    cleared, the working rows again and True."""
+    if hooks is None:
+        return False
+    if faulty and faults.update(fp, fs, t, half, x, X.SD):
+        faults.apply_rows(fp, fs, mech, hyd, mech_w, hyd_w)
+        return True
+    return False
+
+
+@kernel
+def fault_sensors(
+    hooks: bool | None, faulty: bool, fp: np.ndarray, fs: np.ndarray, t: float, q: np.ndarray,
+    y: np.ndarray, z: np.ndarray, sp: np.ndarray, measured: bool,
+) -> None:  # fmt: skip
+    """The sensor faults of an episode with faults: on the joint positions the sensors sample
+    before the measurement, on the sensor vector ``y`` after it (``measured``)."""
+    if hooks is None or not faulty:  # (numba prunes on the first test's type alone)
+        return
+    if measured:
+        faults.after_measure(fp, fs, t, y, z, sp)
+    else:
+        faults.before_measure(fp, fs, q, z, sp)
+
+
+@kernel
+def fault_command(
+    hooks: bool | None, faulty: bool, fp: np.ndarray, fs: np.ndarray, u: np.ndarray,
+    u_valve: np.ndarray,
+) -> None:  # fmt: skip
+    """The commands the valves receive in an episode with faults
+    (:func:`heave_gym.faults.command`; without, the controller's ``u`` itself)."""
+    if hooks is None:
+        return
+    if faulty:
+        faults.command(fp, fs, u, u_valve)
 
 
 @entry
@@ -746,20 +827,20 @@ def closed_loop_member(
     o = WORKSPACE_SIZE + LOOP_SIZE
     mech, hyd = buf[o : o + n_mech], buf[o + n_mech : o + n_mech + 3 * n_hyd].reshape((3, n_hyd))
     spare = buf[o + n_mech + 3 * n_hyd :]
-    mech[:] = p.mech[e]
-    hyd[:] = p.hyd[e]
+    copy_row(mech, p.mech[e])
+    copy_rows(hyd, p.hyd[e])
     lp.u[:] = 0.0
-    faults.apply_rows(fp, fs, p.mech[e], p.hyd[e], mech, hyd)
+    hooks = p.hooks
+    faulty = fault_start(hooks, fp, fs, p.mech[e], p.hyd[e], mech, hyd)
     rows = (hyd[0], hyd[1], hyd[2])
     if tol > 0.0:
         error_weights(tol, p.pressure_tolerance, rows, ws.w)
     q, qd, pa, pb, base, zk, yk, u = ws.q, ws.qd, lp.pa, lp.pb, ws.base, lp.z, lp.y, lp.u
-    faulty = fp.shape[0] > 0 and fp[0, faults.FP.KIND] > 0.0  # faults fill the first slots
     u_valve = spare if faulty else u  # without faults the valves get the commands
     for k in range(log.shape[0]):  # copies into the work arrays, not views
         t = s.clock[e] * dt_ctrl
-        if faulty and faults.update(fp, fs, t, 0.5 * dt_ctrl, x, X.SD):
-            faults.apply_rows(fp, fs, p.mech[e], p.hyd[e], mech, hyd)
+        if fault_update(hooks, faulty, fp, fs, t, 0.5 * dt_ctrl, x, p.mech[e], p.hyd[e],
+                        mech, hyd):  # fmt: skip
             st[ST.FRESH] = 0.0  # the rows changed: the stored derivative is stale
             if tol > 0.0:
                 error_weights(tol, p.pressure_tolerance, rows, ws.w)
@@ -771,21 +852,18 @@ def closed_loop_member(
         for j in range(6):
             base[j] = table[k, j]
         draw_noise(bits, zk)
-        if faulty:
-            faults.before_measure(fp, fs, q, zk, sp)
+        fault_sensors(hooks, faulty, fp, fs, t, q, yk, zk, sp, False)
         measure(q, qd, pa, pb, base, zk, sp, ss, yk)
-        if faulty:
-            faults.after_measure(fp, fs, t, yk, zk, sp)
+        fault_sensors(hooks, faulty, fp, fs, t, q, yk, zk, sp, True)
         step(yk, res, cp, cs, u)
-        if faulty:
-            faults.command(fp, fs, u, u_valve)
+        fault_command(hooks, faulty, fp, fs, u, u_valve)
         physics_tick(x, st, table, k, u_valve, mech, rows, dt_ctrl, n_sub, dt_min, p.fixed, ws)
         s.clock[e] += 1.0
         _log_tick(x, table, k, cs, target, mech, q, log)
         if not finite(x):
             log[k + 1 :] = np.nan
             break
-    y[:] = yk
+    copy_row(y, yk)
     keep_alive(owned)
 
 

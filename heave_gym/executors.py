@@ -215,17 +215,25 @@ def _ray_task(stamp: str, fn: Callable[..., Any], *args: Any) -> tuple[Any, Task
     return result, TaskStats(node, os.getpid(), time.perf_counter() - start, compiled)
 
 
-def warm_kernels() -> None:
+#: the fault a warm-up episode with faults has (any fault compiles the hooks)
+WARM_FAULT = {"kind": "valve_null_bias", "target": "1", "onset": 0.1, "magnitude": 0.05}
+
+
+def warm_kernels(faults: bool = False) -> None:
     """Compile (or load from the cache) the closed-loop entry points environments call
     (:data:`heave_gym._jit.ENV_ENTRIES`): a short episode alone (the single env's step) and
-    two in a batch (threaded)."""
+    two in a batch (threaded); with ``faults``, each also with the fault hooks
+    (:attr:`heave_gym.core.LoopParams.hooks`)."""
     from heave_gym.config import load_config
     from heave_gym.evaluation import Episode, evaluate
 
     config = load_config()
     duration = config.waves.ramp_time + 1.0
     for n in (1, 2):
-        evaluate(config, [Episode("moderate", seed) for seed in range(n)], duration=duration)
+        for with_faults in (False, True)[: 1 + faults]:
+            episodes = [Episode("moderate", seed, faults=(WARM_FAULT,) if with_faults else ())
+                        for seed in range(n)]  # fmt: skip
+            evaluate(config, episodes, duration=duration)
 
 
 @contextlib.contextmanager

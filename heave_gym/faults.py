@@ -574,8 +574,11 @@ def apply_rows(
 ) -> None:  # fmt: skip
     """The working rows ``mech_w``, ``hyd_w``: the episode's ``mech``, ``hyd`` with every
     active plant fault applied, in slot order."""
-    mech_w[:] = mech
-    hyd_w[:] = hyd
+    for i in range(mech.shape[0]):  # loops: a slice assignment compiles a shape check's message
+        mech_w[i] = mech[i]
+    for r in range(hyd.shape[0]):
+        for i in range(hyd.shape[1]):
+            hyd_w[r, i] = hyd[r, i]
     for j in range(fp.shape[0]):
         if fs[j, FS.ACTIVE] > 0.0 and _is_row_kind(int(fp[j, FP.KIND])):
             _apply_one(fp[j], mech_w, hyd_w)

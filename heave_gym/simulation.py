@@ -74,8 +74,10 @@ class Simulation:
         self.controller = ctl = self.selection.controller
         self.plant = Plant(config, n_envs, mech=plant_mech, hyd=plant_hyd)
         self.n_envs = n = self.plant.n_envs
-        if notice:  # the entry point run() calls (an EnvBatch gives its own)
-            compile_notice("threaded" if n > 1 else "serial")
+        #: the entry point that advances this simulation (run()'s; an EnvBatch sets its own)
+        self.entry = "threaded" if n > 1 else "serial"
+        if notice:  # (an EnvBatch gives its own)
+            compile_notice(self.entry)
         self.dt_ctrl = self.plant.dt_ctrl
         self.ticks_per_agent = steps_per(
             config.sim.dt_agent, config.sim.dt_ctrl, "sim.dt_agent", "sim.dt_ctrl"
@@ -95,6 +97,7 @@ class Simulation:
         self.faults: list[list[faults.Fault]] = [[] for _ in range(n)]  # each episode's
         self.fp = np.zeros((n, 1, faults.N_FP))  # one empty slot: no fault
         self.fs = np.zeros((n, 1, faults.FS.HEAD + 1))
+        self._hooks: bool | None = None  # core.LoopParams.hooks: True once an episode has faults
         self.y = np.zeros((n, N_Y))
         self.res = np.zeros((n, N_RES))
         # each environment's sensor-noise generator, and its pointers the kernel draws through
@@ -115,7 +118,7 @@ class Simulation:
         self.loop = core.LoopState(p.x, self.ss, self.cs, self.y, self._rng_pointers,
                                    self.target, self.clock, self.fs, p.st)  # fmt: skip
         self.params = core.LoopParams(p.mech, p.hyd, self.sp, self._ctl, self.cp, self.fp,
-                                      self.dt_ctrl, *p.stepping)  # fmt: skip
+                                      self.dt_ctrl, *p.stepping, self._hooks)  # fmt: skip
         self._loop_args, self._param_args = tuple(self.loop), tuple(self.params)
 
     def _fit_faults(self, slots: int, ring: int) -> None:
@@ -191,6 +194,10 @@ class Simulation:
             raise ValueError("rng: already the sensor-noise generator of another environment")
         episode_faults = list(episode_faults)
         faults.check_plant(episode_faults, self.plant.mech[env], self.plant.hyd[env], self.config)
+        if episode_faults and self._hooks is None:  # from now on the loop runs the fault hooks
+            compile_notice(self.entry, hooks=True)
+            self._hooks = True
+            self._bundle()
         self._fit_faults(len(episode_faults), faults.ring_slots(episode_faults))
         self._fit_latency(int(self.sp[env, S.LATENCY]) + 1)
         self.motions[env] = motion

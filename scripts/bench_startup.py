@@ -1,6 +1,7 @@
 """Seconds from a fresh process to the first step, on an empty kernel cache and on a warm one.
 
-    python scripts/bench_startup.py [--only single,vector,benchmark,train,edits] [--repeats 1]
+    python scripts/bench_startup.py [--only single,vector,faults,benchmark,train,edits]
+                                    [--repeats 1]
 
 Each entry point runs in a fresh Python process, first with an empty numba cache (a new
 ``NUMBA_CACHE_DIR``: everything it calls compiles), then again on the cache the first run
@@ -9,6 +10,8 @@ wrote, and the script prints the seconds of each, measured from before ``import 
 - ``single``: ``gym.make("HeaveComp-v0")``, ``reset`` and the first ``step``;
 - ``vector``: the same through ``gym.make_vec(..., num_envs=8,
   vectorization_mode="vector_entry_point")`` (the threaded loop);
+- ``faults``: the single env's first episode with a fault, on a cache that holds the loop
+  without faults (what the fault hooks add: :attr:`heave_gym.core.LoopParams.hooks`);
 - ``benchmark``: ``heave-gym benchmark --seeds 1 --controllers classical --duration 30`` to
   its end (its two runs, the paper's controller and the passive case, no plots);
 - ``train``: ``heave-gym train --steps 256 --no-progress`` to its end (torch's import
@@ -38,9 +41,10 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parents[1] / "heave_gym"
 
 #: the first step of an env; argv[1]: the folder to import heave_gym from, argv[2]: the
-#: number of envs (1: gym.make), argv[3]: the controller
+#: number of envs (1: gym.make), argv[3]: the controller, argv[4]: the first episode's faults
+#: (JSON)
 FIRST_STEP = """
-import sys, time
+import json, sys, time
 start = time.perf_counter()
 sys.path.insert(0, sys.argv[1])
 import gymnasium as gym
@@ -52,10 +56,13 @@ if n == 1:
 else:
     env = gym.make_vec("HeaveComp-v0", num_envs=n, vectorization_mode="vector_entry_point",
                        controller=controller)
-env.reset(seed=0)
+env.reset(seed=0, options={"faults": json.loads(sys.argv[4])})
 env.step(np.zeros(env.action_space.shape, env.action_space.dtype))
 print(time.perf_counter() - start)
 """
+
+#: the first episode's faults in the ``faults`` row (any fault compiles the hooks)
+FAULTS = [{"kind": "valve_null_bias", "target": "1", "onset": 0.1, "magnitude": 0.05}]
 
 #: the command line, as the ``heave-gym`` script runs it
 CLI = "import sys; from heave_gym.cli import main; sys.exit(main(sys.argv[1:]))"
@@ -83,9 +90,12 @@ def _seconds(cmd: list[str], cache: Path, cwd: Path | None = None) -> float:
     return time.perf_counter() - start
 
 
-def _first_step(root: Path, n: int, cache: Path, controller: str = "classical") -> float:
+def _first_step(
+    root: Path, n: int, cache: Path, controller: str = "classical", faults: list | None = None
+) -> float:
     """Seconds to the first step (measured inside the process, from before the imports)."""
-    cmd = [sys.executable, "-c", FIRST_STEP, str(root), str(n), controller]
+    faults_json = json.dumps(faults or [])
+    cmd = [sys.executable, "-c", FIRST_STEP, str(root), str(n), controller, faults_json]
     env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
     done = subprocess.run(cmd, capture_output=True, text=True, env=env)
     if done.returncode != 0:
@@ -105,6 +115,7 @@ def measure(only: set[str], work: Path) -> list[tuple[str, float, float]]:
     cases = {
         "single": lambda c: _first_step(root, 1, c),
         "vector": lambda c: _first_step(root, 8, c),
+        "faults": lambda c: _first_step(root, 1, c, faults=FAULTS),
         "benchmark": lambda c: _cli(["benchmark", "--seeds", "1", "--controllers", "classical",
                                      "--duration", "30", "--no-plots", "--out",
                                      str(work / f"bench-{c.name}")], c, work),
@@ -118,6 +129,8 @@ def measure(only: set[str], work: Path) -> list[tuple[str, float, float]]:
         if name not in only:
             continue
         cache = work / f"cache-{name}"
+        if name == "faults":  # on a cache that holds the loop without faults
+            _first_step(root, 1, cache)
         cold = case(cache)
         rows.append((name, cold, case(cache)))
         print(f"{name:10s} {cold:7.1f} s cold {rows[-1][2]:7.1f} s warm", file=sys.stderr)
@@ -149,7 +162,7 @@ def _edits(work: Path) -> list[tuple[str, float, float]]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--only", default="single,vector,benchmark,train,edits",
+    parser.add_argument("--only", default="single,vector,faults,benchmark,train,edits",
                         help="comma-separated rows to measure")  # fmt: skip
     parser.add_argument("--repeats", type=int, default=1, help="runs of each row (medians)")
     args = parser.parse_args()

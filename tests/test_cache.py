@@ -186,6 +186,8 @@ def test_an_edit_recompiles_what_it_touches_and_reaches_the_next_process(tmp_pat
     root = _copy(tmp_path)
     first = _episode(root, {})
     assert "heave_gym.core.closed_loop_member" in first["compiled"]
+    # an episode without faults compiles none of the fault hooks (core.LoopParams.hooks)
+    assert not any(c.startswith("heave_gym.faults.") for c in first["compiled"])
     expected = _episode(root, _same_numbers())
     assert expected["digest"] != first["digest"] and expected["compiled"] == []
     assert list((root / "heave_gym" / "__pycache__").glob("core.*.nbi")), "nothing was cached"

@@ -8,10 +8,13 @@ import json
 from pathlib import Path
 from types import SimpleNamespace
 
+import numba
 import pytest
 
+import heave_gym
 from heave_gym import _jit, cli
 from heave_gym.cli import main
+from heave_gym.simulation import Simulation
 
 SMALL = ["--seeds", "1", "--duration", "6", "--workers", "1"]
 
@@ -96,8 +99,35 @@ def test_the_recorded_command_leaves_out_presentation_options() -> None:
     )  # fmt: skip
 
 
-def _dispatcher(cached: bool) -> SimpleNamespace:
-    return SimpleNamespace(_cache=SimpleNamespace(holds_any=lambda: cached))
+def _dispatcher(cached: bool, hooks: bool = False) -> SimpleNamespace:
+    """A stand-in entry point whose cache holds a version (``cached``), with the fault hooks
+    too (``hooks``): the argument types of a real loop's (:func:`_loop_types`)."""
+    signatures = [(_loop_types(None),)] * cached + [(_loop_types(True),)] * (cached and hooks)
+    return SimpleNamespace(_cache=SimpleNamespace(holds_any=lambda: cached,
+                                                  signatures=lambda: signatures))  # fmt: skip
+
+
+def _loop_types(hooks: bool | None):
+    """numba's type of a batch's :class:`heave_gym.core.LoopParams` as an entry point takes it."""
+    sim = Simulation(heave_gym.load_config(), 1, notice=False)
+    return numba.typeof(tuple(sim.params._replace(hooks=hooks)))
+
+
+def test_the_fault_hooks_have_their_own_notice(monkeypatch, capsys) -> None:
+    """A batch's first episode with faults calls the loop with the fault hooks: noticed once
+    per process when the cache lacks it, whatever the notice of the loop without them."""
+    monkeypatch.setattr(_jit, "_notice", {"given": True, "hooks": False})
+    monkeypatch.setattr(_jit, "entry_points", lambda: {"step": _dispatcher(True, hooks=True),
+                                                       "threaded": _dispatcher(True)})  # fmt: skip
+    _jit.compile_notice("step", hooks=True)
+    assert capsys.readouterr().err == ""  # cached with the hooks
+    _jit.compile_notice("step", "threaded", hooks=True)
+    err = capsys.readouterr().err
+    seconds = _jit.COMPILE_SECONDS["hooks"]
+    assert f"compiling the fault hooks into the threaded batch loop, about {seconds} s" in err
+    _jit.compile_notice("threaded", hooks=True)
+    assert capsys.readouterr().err == ""  # once per process
+    assert not _jit.kernels_cached(("threaded",), hooks=True) and _jit.kernels_cached(("step",))
 
 
 def _entries(monkeypatch, stages: bool = False, **cached: bool) -> None:

@@ -64,6 +64,25 @@ def test_a_fault_that_never_starts_changes_nothing_bit_for_bit() -> None:
         np.testing.assert_array_equal(a, b)
 
 
+def test_a_batch_that_has_had_faults_runs_an_episode_without_them_as_a_fresh_one() -> None:
+    """The loop compiled with the fault hooks (once a batch has had faults) and the one
+    without them (:attr:`heave_gym.core.LoopParams.hooks`) give the same episode."""
+    sim = Simulation(CFG, 1)
+    assert sim.params.hooks is None
+    start_episode(sim, 0, 5, episode_faults=[fault("valve_null_bias", target="1", magnitude=0.05)])
+    sim.run(OFF + 10)
+    assert sim.params.hooks is True
+    start_episode(sim, 0, 3)
+    ys, xs = [], []
+    for _ in range(300):
+        xs.append(sim.plant.x[0].copy())
+        sim.run(1)
+        ys.append(sim.y[0].copy())
+    ref = run(ticks=300)
+    np.testing.assert_array_equal(np.array(ys), ref[0])
+    np.testing.assert_array_equal(np.array(xs), ref[1])
+
+
 # --- sensors ---------------------------------------------------------------------------------
 
 

@@ -116,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
         policies[name] = {"model": str(path), "env": {"randomize": False},
                           "trust": args.trust_model}  # fmt: skip
     rows = list(dict.fromkeys([*args.controllers, *models, "passive"]))
-    compile_first(executor, [*args.controllers, "passive"])
+    compile_first(executor, [*args.controllers, "passive"], faults=True)
     runs = [Run(c, preset, k, s) for c in cells for k in rows for s in seeds]
     update, close = progress_bar(args, "faults")
     start = time.perf_counter()

@@ -237,21 +237,26 @@ def checked_overrides(args: argparse.Namespace) -> tuple[Config, dict[str, objec
     return config, overrides
 
 
-def compile_first(executor: Local | RayTasks, controllers: Sequence[str] = ()) -> None:
+def compile_first(
+    executor: Local | RayTasks, controllers: Sequence[str] = (), faults: bool = False
+) -> None:
     """Compile what a sweep's runs call, in this process, before its bar starts: the closed
-    loop's entry points (with the notice, :func:`heave_gym._jit.compile_notice`) and the
-    ``controllers``' steps, when the cache lacks them and the runs are on this machine
-    (:class:`~heave_gym.executors.Local`). The bar's clock then starts with the runs, and
-    the workers load what this process wrote instead of each compiling it."""
+    loop's entry points (with the notice, :func:`heave_gym._jit.compile_notice`; with
+    ``faults``, their versions with the fault hooks too) and the ``controllers``' steps, when
+    the cache lacks them and the runs are on this machine (:class:`~heave_gym.executors.Local`).
+    The bar's clock then starts with the runs, and the workers load what this process wrote
+    instead of each compiling it."""
     from heave_gym._jit import ENV_ENTRIES, compile_notice, kernels_cached
     from heave_gym.controllers import resolve
     from heave_gym.executors import warm_kernels
 
     compile_notice(*ENV_ENTRIES)
+    if faults:
+        compile_notice(*ENV_ENTRIES, hooks=True)
     if executor.remote:
         return
-    if not kernels_cached():
-        warm_kernels()
+    if not kernels_cached() or (faults and not kernels_cached(hooks=True)):
+        warm_kernels(faults)
     for name in controllers:
         resolve(name).controller.handle()
 
