@@ -45,6 +45,8 @@ def test_train_takes_parameters_records_them_and_refuses_a_bad_key(tmp_path, cap
     sets = ["--set", "faults.random.count=1", "--set", "faults.random.onset=[0.0, 0.1]"]
     assert main(["train", "--steps", "40", "--eval-freq", "40", "--eval-seeds", "1",
                  "--checkpoint-freq", "0", "--no-progress", *sets, "--out", str(out)]) == 0
+    starts = rl.hyperparameters.load_hyperparams("sac")["learning_starts"]
+    assert f"learning starts after {starts} steps" in capsys.readouterr().err  # 40 learn nothing
     meta = json.loads((out / "model.json").read_text())
     assert meta["config"] == {"file": None, "overrides": {"faults.random.count": 1,
                                                           "faults.random.onset": [0.0, 0.1]}}

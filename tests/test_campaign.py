@@ -28,7 +28,7 @@ train:
   steps: {steps}
   eval_freq: 200
   eval_seeds: 1
-  checkpoint_freq: 400
+  checkpoint_freq: {checkpoint}
   hp.learning_starts: 100
   hp.buffer_size: 5000
   hp.n_envs: 2
@@ -91,7 +91,7 @@ def curve_of(trial_dir: Path) -> list[tuple[int, float, float]]:
 @pytest.mark.slow
 def test_a_campaign_runs_summarises_and_is_kept(tmp_path: Path, monkeypatch, capsys) -> None:
     pytest.importorskip("ray")
-    (tmp_path / "tiny.yaml").write_text(TINY.format(steps=400, seeds="[0, 1]"))
+    (tmp_path / "tiny.yaml").write_text(TINY.format(steps=400, seeds="[0, 1]", checkpoint=400))
     monkeypatch.chdir(tmp_path)
     assert main(["sweep", "tiny.yaml", "--out", "out"]) == 0  # progress bar on
     captured = capsys.readouterr()
@@ -119,7 +119,7 @@ def test_a_campaign_runs_summarises_and_is_kept(tmp_path: Path, monkeypatch, cap
     assert main(["sweep", "tiny.yaml", "--out", "out", "--no-progress"]) == 0
     assert (tmp_path / "out" / "summary.json").read_bytes() == before
     # another campaign file into the same folder is refused
-    (tmp_path / "other.yaml").write_text(TINY.format(steps=400, seeds="[2]"))
+    (tmp_path / "other.yaml").write_text(TINY.format(steps=400, seeds="[2]", checkpoint=400))
     assert main(["sweep", "other.yaml", "--out", "out"]) == 2
     assert "another campaign" in capsys.readouterr().err
 
@@ -127,12 +127,12 @@ def test_a_campaign_runs_summarises_and_is_kept(tmp_path: Path, monkeypatch, cap
 @pytest.mark.slow
 def test_an_interrupted_campaign_resumes_from_its_checkpoints(tmp_path: Path) -> None:
     pytest.importorskip("ray")
-    (tmp_path / "tiny.yaml").write_text(TINY.format(steps=1600, seeds="[0]"))
+    (tmp_path / "tiny.yaml").write_text(TINY.format(steps=800, seeds="[0]", checkpoint=200))
     command = [str(Path(sys.executable).parent / "heave-gym"), "sweep", "tiny.yaml", "--out", "out",
                "--no-progress"]  # fmt: skip
     driver = subprocess.Popen(command, cwd=tmp_path, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 300
-    while not list((tmp_path / "out" / "tune").rglob("checkpoint_000001")):  # at 800 steps
+    while not list((tmp_path / "out" / "tune").rglob("checkpoint_000001")):  # at 400 steps
         assert driver.poll() is None and time.monotonic() < deadline, "no checkpoint made"
         time.sleep(0.2)
     stopped = time.time()
@@ -143,8 +143,8 @@ def test_an_interrupted_campaign_resumes_from_its_checkpoints(tmp_path: Path) ->
     done = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0 and "Traceback" not in done.stderr, done.stderr[-3000:]
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert summary["trials"][0]["status"] == "done" and summary["trials"][0]["timesteps"] == 1600
+    assert summary["trials"][0]["status"] == "done" and summary["trials"][0]["timesteps"] == 800
     rows = curve_of(tmp_path / "out" / "best")
     steps = [r[0] for r in rows]
-    assert steps == sorted(set(steps)) and steps[-1] >= 1400  # one curve, no step twice
+    assert steps == sorted(set(steps)) and steps[-1] >= 600  # one curve, no step twice
     assert rows[0][2] < stopped < rows[-1][2]  # begun before the interruption, ended after

@@ -43,7 +43,8 @@ def test_wheel_in_a_fresh_venv(tmp_path: Path) -> None:
     (wheel,) = wheels.glob("heave_gym-*.whl")
     _ok(_run([sys.executable, "-m", "venv", str(venv)], tmp_path, env))
     env["PATH"] = f"{venv / 'bin'}{os.pathsep}{env['PATH']}"
-    pip = [str(venv / "bin" / "python"), "-m", "pip", "install", "-q"]
+    # --no-compile: the modules compile to bytecode as they are imported, not all of torch's
+    pip = [str(venv / "bin" / "python"), "-m", "pip", "install", "-q", "--no-compile"]
     _ok(_run([*pip, str(wheel), f"gymnasium=={LOWEST_GYMNASIUM}"], work, env))
 
     where = _ok(_run(["python", "-c", "import gymnasium, heave_gym; print(heave_gym.__file__, "
@@ -58,7 +59,7 @@ def test_wheel_in_a_fresh_venv(tmp_path: Path) -> None:
     assert missing.returncode == 2 and len(missing.stderr.strip().splitlines()) == 1
     assert "pip install 'heave-gym[rl]'" in missing.stderr
 
-    _ok(_run([*pip, f"{wheel}[rl]"], work, env))
+    _ok(_run([*pip, "-c", str(ROOT / "constraints.txt"), f"{wheel}[rl]"], work, env))  # CI's torch
     out = _ok(_run(["heave-gym", "train", "--steps", "300", "--eval-freq", "200",
                     "--eval-seeds", "1", "--checkpoint-freq", "200"], work, env))  # fmt: skip
     model = work / "results/agents/sac_residual/model.zip"

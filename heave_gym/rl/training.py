@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import io
+import sys
 import time
 import warnings
 from collections.abc import Callable
@@ -205,6 +206,19 @@ def healthy(config: Config) -> Config:
     return config.replace({"faults.schedule": [], "faults.random.count": 0})
 
 
+def _note_if_nothing_learned(
+    algo: str, hp: dict[str, Any], steps: int, resume: Path | None
+) -> None:
+    """Say so on stderr when an off-policy run of ``steps`` ends before its first update
+    (``learning_starts``): its model is the untrained one."""
+    starts = int(hp.get("learning_starts", 0))
+    if resume is None and steps <= starts:
+        print(f"heave-gym train: note: learning starts after {starts} steps (learning_starts "
+              f"in {algo}'s hyperparameters); a run of {steps} collects experience but makes "
+              "no update, so its model is the untrained one (for a residual agent, the "
+              "classical controller itself)", file=sys.stderr)  # fmt: skip
+
+
 def train(
     algo: str,
     out: Path,
@@ -249,6 +263,7 @@ def train(
                          f"(its file has {', '.join(sorted(hp))})")  # fmt: skip
     hp |= hyperparameters or {}
     steps = int(total_steps or hp["n_timesteps"])
+    _note_if_nothing_learned(algo, hp, steps, resume)
     config = load_config(config_file, overrides=overrides or None)
     out.mkdir(parents=True, exist_ok=True)
     env = VecMonitor(HeaveCompVecEnv(int(hp.get("n_envs", 1)), config=config, **env_kwargs))
