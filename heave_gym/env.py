@@ -173,11 +173,7 @@ class HeaveCompEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ## Version History
 
-    - v0: initial release; faults added without changing any episode that has none;
-      physics steps sized per tick by an error estimate (was: three fixed RK4 steps a
-      tick), which moves every episode by hundredths of a millimetre
-      (``sim.stepping: fixed`` with ``sim.dt_phys: 3.3333333333333335e-4`` gives the former
-      numbers bit for bit).
+    - v0: initial release.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 50}

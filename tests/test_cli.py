@@ -192,7 +192,8 @@ def test_warming_the_kernels_calls_what_environments_call(monkeypatch) -> None:
     from heave_gym import core, task
     from heave_gym.executors import warm_kernels
 
-    called: set[str] = set()
+    monkeypatch.setattr(_jit, "_notice", {"given": True, "hooks": True})  # the stand-ins have
+    called: set[str] = set()  # no cache for the notice to look at
     where = {"step": (task, "advance_step"), "serial": (core, "advance_closed_loop"),
              "threaded": (core, "advance_closed_loop_parallel")}  # fmt: skip
     assert set(where) == set(_jit.entry_points())
@@ -205,15 +206,16 @@ def test_warming_the_kernels_calls_what_environments_call(monkeypatch) -> None:
 
 
 def test_the_readme_quotes_the_notice_of_a_first_run(monkeypatch, capsys) -> None:
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
-    readme = " ".join(readme.split())
+    root = Path(__file__).resolve().parents[1]
+    readme = " ".join((root / "README.md").read_text(encoding="utf-8").split())
+    notes = " ".join((root / "docs" / "development.md").read_text(encoding="utf-8").split())
     monkeypatch.setattr(_jit, "_notice", {"given": False})
     _entries(monkeypatch, step=False, threaded=True, serial=True)
     _jit.compile_notice("step")
     notice = capsys.readouterr().err.removeprefix("heave-gym: ").strip()
     assert notice.split(" (later runs")[0] in readme
     first = _jit.COMPILE_SECONDS["first"]
-    assert f"about {first} s for the first closed-loop entry point" in readme
+    assert f"about {first} s for the first closed-loop entry point" in notes
 
 
 def test_a_worker_gives_no_notice(monkeypatch, capsys) -> None:

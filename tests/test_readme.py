@@ -1,6 +1,9 @@
-"""Every command and snippet in the README runs as written, and leaves the checkout clean.
+"""Every command and snippet in the README and the documentation runs as written, and leaves
+the checkout clean.
 
-The README is parsed, not copied: its fenced ``bash`` blocks and inline ``heave-gym ...`` /
+The README and the pages of ``docs/`` (:data:`PAGES`; ``docs/clients.md``'s snippets run in
+``tests/test_clients.py``) are parsed, not copied: their fenced ``bash`` blocks and inline
+``heave-gym ...`` /
 ``python ...`` spans are the commands, its ``python`` blocks the snippets, its ``yaml`` blocks
 the files they read (the first line names the file). Each command runs in a scratch copy of
 the checkout (a git repository of its own), with the options that make it small appended
@@ -27,7 +30,10 @@ from test_committed import SAMPLED
 from heave_gym.controllers import names
 
 ROOT = Path(__file__).resolve().parents[1]
-README = (ROOT / "README.md").read_text(encoding="utf-8")
+#: the documentation's pages, the README first (docs/clients.md: tests/test_clients.py)
+PAGES = [ROOT / "README.md",
+         *sorted(p for p in (ROOT / "docs").glob("*.md") if p.name != "clients.md")]
+README = "\n".join(p.read_text(encoding="utf-8") for p in PAGES)
 BIN = Path(sys.executable).parent
 
 #: options appended to a command (matched by its longest prefix) to make it small
@@ -80,6 +86,12 @@ NOT_RUN = {
         "taken from the committed files and a sample simulated again"
         for command in SAMPLED
     },
+    "pip install -e .": "CI's install is the checkout's, with the dev extra; "
+    "tests/test_wheel.py installs the package in a fresh venv",
+    "pip install -e \".[rl]\"": "tests/test_wheel.py installs the rl extra in a fresh venv",
+    "heave-gym train --config FILE --set KEY=VALUE": "the options' form (docs/design.md)",
+    "heave-gym sweep": "names the command (docs/design.md); tests/test_campaign.py runs small "
+    "campaigns",
     "python scripts/bench_startup.py": "compiles the kernels on an empty cache for each entry "
     "point and edit, about 4 min on 2 CPUs; tests/test_cache.py checks its edits apply",
     "heave-gym train --warmup 5000 --out agents/models/sac_residual": "25 min of training",
@@ -114,8 +126,7 @@ NOT_RUN = {
 
 #: the quick start installs: CI's own install runs the second, the wheel test the first
 QUICK_START = (
-    "python3 -m venv .venv && .venv/bin/pip install --no-compile -c constraints.txt -e "
-    "\".[dev]\" && "
+    "python3 -m venv .venv && .venv/bin/pip install -c constraints.txt -e \".[dev]\" && "
     ".venv/bin/python -m pytest -q"
 )
 
@@ -181,7 +192,7 @@ def _run(command: str, cwd: Path) -> subprocess.CompletedProcess:
 def test_the_quick_start_is_what_ci_runs() -> None:
     assert QUICK_START in _commands()
     ci = (ROOT / ".ci" / "run").read_text()
-    assert 'pip install -q --no-compile -c constraints.txt -e ".[dev]"' in ci
+    assert 'pip install -q -c constraints.txt -e ".[dev]"' in ci
     assert "python -m pytest -q" in ci
 
 

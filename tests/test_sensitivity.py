@@ -312,9 +312,9 @@ def test_the_robustness_command_maps_both_boxes(tmp_path: Path) -> None:
         assert (out / "robustness.png").stat().st_size > 1000
 
 
-def test_the_readme_counts_the_ranged_leaves() -> None:
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
-    count = re.search(r"(\d+) leaves\s+carry a range", readme)
+def test_the_docs_count_the_ranged_leaves() -> None:
+    page = Path(__file__).resolve().parents[1] / "docs" / "parameters.md"
+    count = re.search(r"(\d+) leaves\s+carry a range", page.read_text(encoding="utf-8"))
     assert count and int(count.group(1)) == len(plausible_box(load_config()))
 
 
