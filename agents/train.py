@@ -4,7 +4,7 @@
 
 Outputs go to ``results/agents/<algo>_residual`` (``<algo>_pure`` with ``--pure``) unless
 ``--out`` says otherwise. The committed models in ``agents/models/`` were made with
-``--out agents/models/<name>`` (the README gives each command).
+``--out agents/models/<name>`` (docs/rl.md gives each command).
 """
 
 import sys

@@ -325,7 +325,7 @@ def keep_alive(typingctx: Any, owner: Any) -> Any:
 
     return types.none(owner), codegen
 
-#: measured (``scripts/bench_startup.py``, README Performance) on a 2-core machine: the first
+#: measured (``scripts/bench_startup.py``, docs/performance.md) on a 2-core machine: the first
 #: closed-loop entry point a process compiles takes about 27 s from the process's start to its
 #: first step (the per-tick stages it calls compile with it, and the paper's controller); each
 #: other one then about 3 s (the vector env on an empty cache takes 1-3 s longer than the

@@ -25,7 +25,7 @@ the three valve commands. Symbols, once (docs/design.md "The classical controlle
   make the loop oscillate; below the cutoff (22) is applied exactly. (22) is a steady-state
   inversion: at the small openings of heave compensation the chamber pressures lag (~0.2 s)
   and the oil they release at each reversal drives the pistons 3-12 % faster than commanded,
-  which the task-space loop turns into a ~10 ms lead (README, Known limitations).
+  which the task-space loop turns into a ~10 ms lead (docs/limitations.md).
 
 It is an instance of the controller interface (:mod:`heave_gym.controllers`):
 :data:`CLASSICAL`, step :func:`classical_step`. It uses its own nominal model, the mechanics

@@ -2,9 +2,9 @@
 engineer adds (registered as ``"enhanced"``).
 
 The paper's controller (:mod:`heave_gym.controller`) is limited by three things
-(README, "Error budget of the classical controller"): the motion reference unit's latency, the
-lightly damped hydraulic modes (8-12 Hz), which keep its task-space gain K_p at 3 s⁻¹, and
-the lag that low gain leaves. This controller keeps every part of it and adds
+(docs/benchmark.md, "Error budget of the classical controller"): the motion reference unit's
+latency, the lightly damped hydraulic modes (8-12 Hz), which keep its task-space gain K_p at
+3 s⁻¹, and the lag that low gain leaves. This controller keeps every part of it and adds
 
 - prediction of the base motion over the MRU's latency and the actuator chain's lag: with
   T = L dt_ctrl + τ (L = ``sensors.mru_latency`` ticks, the latency the MRU's data sheet

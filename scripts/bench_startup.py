@@ -21,7 +21,7 @@ wrote, and the script prints the seconds of each, measured from before ``import 
   (``enhanced.py``, its env) and of the friction kernel (``hydraulics.py``), and after a
   comment-only edit (what recompiles: :func:`heave_gym._jit.function_stamp`).
 
-The README's Performance table quotes a run of this script on a 2-core machine.
+The Performance page (docs/performance.md) quotes a run of this script on a 2-core machine.
 """
 
 from __future__ import annotations

@@ -17,7 +17,7 @@ the parameter file), so the drop of RMS‖e‖ from the default row is what that
 stronger baseline, or any name or import path of :mod:`heave_gym.controllers`). Runs go through
 :func:`heave_gym.benchmark.run_sweep` (resumable, worker processes, a
 progress bar); the script writes ``summary.json``, ``summary.md`` and ``error_budget.png``
-into ``--out`` (default ``results/error_budget``). The README's table was made with
+into ``--out`` (default ``results/error_budget``). The benchmark page's table was made with
 ``--out baselines/results/error_budget``.
 
     python scripts/error_budget.py [--controller NAME] [--seeds N] [--sea-state moderate]

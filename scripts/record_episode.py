@@ -4,7 +4,7 @@
 [--out results/episode]``: runs the closed loop with :class:`heave_gym.simulation.Simulation`
 (no residual), draws a frame with :class:`heave_gym.render.Renderer` every 1/fps s of
 simulated time, and writes ``episode.gif`` and the last frame, ``episode_frame.png``, into
-the ``--out`` folder atomically (the README's ``docs/`` pair: ``--out docs``). The GIF has one
+the ``--out`` folder atomically (the documentation's pair: ``--out docs``). The GIF has one
 palette and stores in each frame only the pixels that changed (the others transparent), about
 2.8 MB for the defaults;
 ``--width``/``--height``, ``--fps`` and ``--colors`` are the knobs for the file size.

@@ -14,7 +14,7 @@ least-squares gain of each piston's true speed on its commanded one, applied and
 again (what is left), and reported at the winner's gains too (where the null-space motion
 adds larger openings, the telescope's most). At the
 few-% openings of heave compensation the chambers' compliance adds to the orifice flow, so the
-pistons run faster than the steady-state inversion (22) expects (README, Known limitations).
+pistons run faster than the steady-state inversion (22) expects (docs/limitations.md).
 Then the stages, with that calibration:
 
 1. task-space gains K_p, K_d and the null-space gain k_0, valve PI at the starting guess;
