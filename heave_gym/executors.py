@@ -215,10 +215,6 @@ def _ray_task(stamp: str, fn: Callable[..., Any], *args: Any) -> tuple[Any, Task
     return result, TaskStats(node, os.getpid(), time.perf_counter() - start, compiled)
 
 
-#: the fault a warm-up episode with faults has (any fault compiles the hooks)
-WARM_FAULT = {"kind": "valve_null_bias", "target": "1", "onset": 0.1, "magnitude": 0.05}
-
-
 def warm_kernels(faults: bool = False) -> None:
     """Compile (or load from the cache) the closed-loop entry points environments call
     (:data:`heave_gym._jit.ENV_ENTRIES`): a short episode alone (the single env's step) and
@@ -229,9 +225,12 @@ def warm_kernels(faults: bool = False) -> None:
 
     config = load_config()
     duration = config.waves.ramp_time + 1.0
+    # any fault compiles the hooks; this one within the scored second after the ramp-in
+    fault = {"kind": "valve_null_bias", "target": "1", "magnitude": 0.05,
+             "onset": config.waves.ramp_time + 0.5, "duration": 0.25}  # fmt: skip
     for n in (1, 2):
         for with_faults in (False, True)[: 1 + faults]:
-            episodes = [Episode("moderate", seed, faults=(WARM_FAULT,) if with_faults else ())
+            episodes = [Episode("moderate", seed, faults=(fault,) if with_faults else ())
                         for seed in range(n)]  # fmt: skip
             evaluate(config, episodes, duration=duration)
 

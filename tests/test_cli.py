@@ -203,6 +203,11 @@ def test_warming_the_kernels_calls_what_environments_call(monkeypatch) -> None:
                             lambda *a, _e=entry, _n=name: called.add(_n) or _e(*a))  # fmt: skip
     warm_kernels()
     assert called == set(_jit.ENV_ENTRIES)
+    called.clear()
+    warm_kernels(faults=True)  # and their versions with the fault hooks (the faults sweep's)
+    assert called == set(_jit.ENV_ENTRIES)
+    monkeypatch.undo()
+    assert _jit.kernels_cached(hooks=True)
 
 
 def test_the_readme_quotes_the_notice_of_a_first_run(monkeypatch, capsys) -> None:
