@@ -5,6 +5,12 @@ the short tests fill in around them, instead of a long test starting last while 
 workers stand idle. ``-n auto`` (pyproject's addopts) starts one worker more than the CPUs,
 four at most: many tests spend part of their time waiting on something else (a Ray node
 starting, a subprocess, the compile lock another worker holds), and the extra worker uses it.
+
+OpenMP's idle threads sleep instead of spinning (``OMP_WAIT_POLICY=PASSIVE``, set here for the
+workers and every process they start, unless already set): torch's threads and those of
+numba's parallel kernels (its ``omp`` layer) otherwise spin between parallel regions, and with
+more workers than CPUs the spinning threads take the CPUs from the ones that have work. The
+numbers do not depend on it (the threads' work is the same; only how they wait changes).
 """
 
 from __future__ import annotations
@@ -12,6 +18,8 @@ from __future__ import annotations
 import os
 
 import pytest
+
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before torch or numba loads OpenMP
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
