@@ -89,17 +89,47 @@ def curve_of(trial_dir: Path) -> list[tuple[int, float, float]]:
 
 
 @pytest.mark.slow
-def test_a_campaign_runs_summarises_and_is_kept(tmp_path: Path, monkeypatch, capsys) -> None:
+def test_a_campaign_is_interrupted_resumes_summarises_and_is_kept(
+    tmp_path: Path, monkeypatch, capsys
+) -> None:
+    """Two trials on Ray Tune, stopped with Ctrl-C after a checkpoint; the same command again
+    resumes them from their checkpoints and summarises; once more, it trains nothing."""
     pytest.importorskip("ray")
-    (tmp_path / "tiny.yaml").write_text(TINY.format(steps=400, seeds="[0, 1]", checkpoint=400))
+    (tmp_path / "tiny.yaml").write_text(TINY.format(steps=800, seeds="[0, 1]", checkpoint=200))
+    command = [str(Path(sys.executable).parent / "heave-gym"), "sweep", "tiny.yaml", "--out", "out",
+               "--no-progress"]  # fmt: skip
+    driver = subprocess.Popen(command, cwd=tmp_path, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 300
+    while not list((tmp_path / "out" / "tune").rglob("checkpoint_000001")):  # at 400 steps
+        assert driver.poll() is None and time.monotonic() < deadline, "no checkpoint made"
+        time.sleep(0.2)
+    stopped = time.time()
+    driver.send_signal(signal.SIGINT)  # Ctrl-C
+    driver.communicate(timeout=120)
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    interrupted = [r["trial"] for r in summary["trials"] if r["status"] == "unfinished"]
+    assert interrupted, summary["trials"]
+
     monkeypatch.chdir(tmp_path)
     assert main(["sweep", "tiny.yaml", "--out", "out"]) == 0  # progress bar on
     captured = capsys.readouterr()
-    assert "sweep tiny" in captured.err and "trial" in captured.err
+    # the resumed run's bar, though the run that started the campaign showed none
+    assert "sweep tiny" in captured.err and captured.err.count(" done: held-out") == 2
     assert "Traceback" not in captured.err
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert [r["status"] for r in summary["trials"]] == ["done", "done"]
+    assert [r["timesteps"] for r in summary["trials"]] == [800, 800]
     assert [r["point"] for r in summary["trials"]] == [{"seed": 0}, {"seed": 1}]
+    # each trial's last checkpoint: one curve, no step twice; an interrupted trial's curve
+    # begun before the interruption and ended after it
+    trial_dirs = {c.parent for c in (tmp_path / "out" / "tune").rglob("checkpoint_*")}
+    spanning = 0
+    for trial_dir in sorted(trial_dirs):
+        rows = curve_of(max(trial_dir.glob("checkpoint_*")))
+        steps = [r[0] for r in rows]
+        assert steps == sorted(set(steps)) and steps[-1] >= 600, steps
+        spanning += rows[0][2] < stopped < rows[-1][2]
+    assert len(trial_dirs) == 2 and spanning >= len(interrupted)
     best = min(summary["trials"], key=lambda r: r["heldout_mm"])
     assert summary["best"] == best["trial"]
     assert (tmp_path / "out" / "learning_curves.png").stat().st_size > 0
@@ -112,8 +142,6 @@ def test_a_campaign_runs_summarises_and_is_kept(tmp_path: Path, monkeypatch, cap
                            campaign.evaluate)  # fmt: skip
     assert again["heldout_mm"] == best["heldout_mm"]
     assert again["classical_moderate_mm"] == best["classical"]["moderate"]
-    # a validation at the first step (2 environments) and every 200 steps after
-    assert [r[0] for r in curve_of(tmp_path / "out" / "best")] == list(range(2, 400, 200))
     # the same command again: every trial is found done, nothing is trained again
     before = (tmp_path / "out" / "summary.json").read_bytes()
     assert main(["sweep", "tiny.yaml", "--out", "out", "--no-progress"]) == 0
@@ -122,29 +150,3 @@ def test_a_campaign_runs_summarises_and_is_kept(tmp_path: Path, monkeypatch, cap
     (tmp_path / "other.yaml").write_text(TINY.format(steps=400, seeds="[2]", checkpoint=400))
     assert main(["sweep", "other.yaml", "--out", "out"]) == 2
     assert "another campaign" in capsys.readouterr().err
-
-
-@pytest.mark.slow
-def test_an_interrupted_campaign_resumes_from_its_checkpoints(tmp_path: Path) -> None:
-    pytest.importorskip("ray")
-    (tmp_path / "tiny.yaml").write_text(TINY.format(steps=800, seeds="[0]", checkpoint=200))
-    command = [str(Path(sys.executable).parent / "heave-gym"), "sweep", "tiny.yaml", "--out", "out",
-               "--no-progress"]  # fmt: skip
-    driver = subprocess.Popen(command, cwd=tmp_path, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 300
-    while not list((tmp_path / "out" / "tune").rglob("checkpoint_000001")):  # at 400 steps
-        assert driver.poll() is None and time.monotonic() < deadline, "no checkpoint made"
-        time.sleep(0.2)
-    stopped = time.time()
-    driver.send_signal(signal.SIGINT)  # Ctrl-C
-    driver.communicate(timeout=120)
-    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert summary["trials"][0]["status"] == "unfinished"
-    done = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0 and "Traceback" not in done.stderr, done.stderr[-3000:]
-    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert summary["trials"][0]["status"] == "done" and summary["trials"][0]["timesteps"] == 800
-    rows = curve_of(tmp_path / "out" / "best")
-    steps = [r[0] for r in rows]
-    assert steps == sorted(set(steps)) and steps[-1] >= 600  # one curve, no step twice
-    assert rows[0][2] < stopped < rows[-1][2]  # begun before the interruption, ended after

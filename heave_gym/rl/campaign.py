@@ -35,7 +35,6 @@ import json
 import os
 import re
 import shutil
-import sys
 import tempfile
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass
@@ -475,6 +474,8 @@ def run_campaign(
     import ray
     from ray import tune
 
+    from heave_gym.rl.tune_progress import Progress
+
     out = Path(out).resolve()
     storage = storage or str(out / "tune")
     if "://" not in storage:  # a folder: Tune wants it absolute
@@ -494,7 +495,8 @@ def run_campaign(
     try:
         trainable = tune.with_resources(trial, {"cpu": campaign.cpus})
         experiment = f"{storage.rstrip('/')}/{campaign.name}"
-        bar = _Progress(campaign, progress)
+        total = sum(_steps(campaign.settings(p)) for p in campaign.points())
+        Progress.show(campaign.name, total, progress)  # a resumed run's callback shows it too
         if tune.Tuner.can_restore(experiment):
             tuner = tune.Tuner.restore(experiment, trainable, resume_errored=True,
                                        param_space=_space(campaign))  # fmt: skip
@@ -504,10 +506,10 @@ def run_campaign(
                                    name=campaign.name, storage_path=storage, verbose=0,
                                    checkpoint_config=tune.CheckpointConfig(num_to_keep=1),
                                    failure_config=tune.FailureConfig(max_failures=2),
-                                   callbacks=[bar]))  # fmt: skip
+                                   callbacks=[Progress()]))  # fmt: skip
         grid = tuner.fit()
-        bar.close()
     finally:
+        Progress.close()
         if started:
             ray.shutdown()
     return summarize(campaign, grid, out)
@@ -541,48 +543,6 @@ def _check_same_campaign(out: Path, campaign: Campaign) -> None:
                                 "another --out, or delete that folder to start over")  # fmt: skip
     else:
         write_json(marker, {"name": campaign.name, "digest": campaign.digest})
-
-
-class _Progress:
-    """Tune callback: a bar of environment steps over all trials, a line per finished
-    trial (stderr)."""
-
-    def __new__(cls, campaign: Campaign, show: bool) -> Any:
-        from ray import tune
-
-        class Progress(tune.Callback):
-            def __init__(self) -> None:
-                self.steps: dict[str, int] = {}
-                self.total = sum(_steps(campaign.settings(p)) for p in campaign.points())
-                self.bar: Any = None
-
-            def _update(self, trial: Any, result: dict) -> None:
-                from tqdm import tqdm
-
-                if self.bar is None:
-                    self.bar = tqdm(total=self.total, unit="env-step", unit_scale=True,
-                                    desc=f"sweep {campaign.name}", disable=not show,
-                                    file=sys.stderr)  # fmt: skip
-                self.steps[trial.trial_id] = int(result.get("timesteps", 0))
-                self.bar.n = sum(self.steps.values())
-                self.bar.refresh()
-
-            def on_trial_result(self, iteration: int, trials: list, trial: Any, result: dict,
-                                **info: Any) -> None:  # fmt: skip
-                self._update(trial, result)
-                if result.get("done") and self.bar is not None:
-                    self.bar.write(f"trial {trial.trial_id} done: held-out RMS‖e‖ "
-                                   f"{result['heldout_mm']:.2f} mm (controller alone "
-                                   f"{result['classical_mm']:.2f} mm)")  # fmt: skip
-
-            def close(self) -> None:
-                if self.bar is not None:
-                    self.bar.close()
-
-            def __getstate__(self) -> dict:  # the bar stays in the process that shows it
-                return {**self.__dict__, "bar": None}
-
-        return Progress()
 
 
 def _steps(settings: Mapping[str, Any]) -> int:
