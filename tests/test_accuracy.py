@@ -117,7 +117,7 @@ def scenario(
     return Scenario(plant, motion, t0, x0, u, motion.table(t0, plant.dt_ctrl, n))
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=40)
 def test_rk4_core_matches_a_stiff_reference_on_the_moderate_sea():
     """5 s of moderate sea after the ramp-in, valves stepping open (±0.3) and shut on all three
     joints: at every 10 ms the tool point is within 0.1 mm of the reference and every chamber
@@ -188,7 +188,7 @@ def slammed(n: int, dt_ctrl: float) -> np.ndarray:
     return np.where((k // per) % 2 == 0, 1.0, -1.0) * np.array([1.0, -1.0, 1.0])
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=12)
 def test_adaptive_steps_match_a_stiff_reference_through_end_stop_impacts():
     """3 s of the moderate sea with the valves slammed (pure mode at its extremes): pistons hit
     both stops of cylinders 2 and 3 and press on them with the pressures at supply and tank.

@@ -25,7 +25,7 @@ def metrics(records: dict) -> dict:
     return {k: v["metrics"] for k, v in records.items()}
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=14)
 def test_results_do_not_depend_on_the_number_of_workers(tmp_path: Path) -> None:
     one = sweep(tmp_path / "one", workers=1)
     two = sweep(tmp_path / "two", workers=2)

@@ -176,7 +176,8 @@ def test_the_package_functions_are_cached_under_their_stamps() -> None:
         assert _jit.function_stamp(dispatcher)[:16] in cache._index()._index_name
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=80)
+@pytest.mark.cold_cache
 def test_an_edit_recompiles_what_it_touches_and_reaches_the_next_process(tmp_path: Path) -> None:
     """A copy of the package compiles and caches. Comments and docstrings edited: the next
     process compiles nothing. hydraulics.py (friction × 1.25), sensors.py (the clean switch

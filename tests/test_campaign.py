@@ -88,7 +88,7 @@ def curve_of(trial_dir: Path) -> list[tuple[int, float, float]]:
         return [(int(r[0]), float(r[1]), float(r[2])) for r in list(csv.reader(handle))[1:]]
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=130)
 def test_a_campaign_is_interrupted_resumes_summarises_and_is_kept(
     tmp_path: Path, monkeypatch, capsys
 ) -> None:

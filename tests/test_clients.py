@@ -51,6 +51,7 @@ def test_every_client_snippet_runs(heading: str, code: str, tmp_path: Path) -> N
 
 @pytest.mark.parametrize(("heading", "code"), _blocks("bash"),
                          ids=[h for h, _ in _blocks("bash")])  # fmt: skip
+@pytest.mark.slow(seconds=20)
 def test_every_client_command_trains(heading: str, code: str, tmp_path: Path) -> None:
     pytest.importorskip(NEEDS[heading])
     for line in code.strip().splitlines():
@@ -61,6 +62,7 @@ def test_every_client_command_trains(heading: str, code: str, tmp_path: Path) ->
         assert list((tmp_path / "logs").rglob("HeaveComp-v0.zip")), "no model saved"
 
 
+@pytest.mark.slow(seconds=15)
 def test_torchrl_wraps_the_batched_env_and_resets_it_by_mask() -> None:
     """TorchRL's GymWrapper over the batched env in DISABLED mode (TorchRL's preferred; in
     SAME_STEP the reset's info comes at the top level, as Gymnasium's SyncVectorEnv gives it,

@@ -62,7 +62,7 @@ def _key(candidate: dict[str, Any]) -> tuple:
     return tuple(sorted((k, v) for k, v in candidate.items() if k not in SCORES))
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=12)
 @pytest.mark.parametrize("name", list(SEARCHES))
 def test_a_committed_search_reproduces_from_its_scores(
     name: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
@@ -121,7 +121,7 @@ EVALUATIONS = {
 SAMPLED = (*SEARCHES.values(), *EVALUATIONS.values())
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=18)
 @pytest.mark.parametrize("name", list(EVALUATIONS))
 def test_a_committed_evaluation_reproduces_from_its_batches(
     name: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch

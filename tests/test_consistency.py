@@ -11,6 +11,7 @@ tests/test_dynamics.py::test_joint_limits_fall_just_inside_the_strokes.)
 from typing import NamedTuple
 
 import numpy as np
+import pytest
 
 from heave_gym import load_config
 from heave_gym.dynamics import Manipulator
@@ -77,6 +78,7 @@ def ideal_motion(man: Manipulator, motion: BaseMotion, e: float, duration: float
     return IdealMotion(q, qd, base[::2], x_ref[::2])
 
 
+@pytest.mark.slow(seconds=10)
 def test_valves_deliver_one_and_a_half_times_the_compensation_speed():
     """Moderate sea, ramp-in plus 60 s. Per cylinder and direction: the peak piston speed
     C_ii q̇_i of ideal compensation against the slowest steady speed the fully open valve

@@ -89,6 +89,7 @@ print(after.alloc - before.alloc, after.free - before.free,
 
 
 @pytest.mark.parametrize("faulty", [False, True])
+@pytest.mark.slow(seconds=10)
 def test_the_compiled_step_frees_what_it_allocates(faulty):
     """The closed loop runs on borrowed arrays (heave_gym._jit.borrow) beside work arrays it
     allocates: every allocation of a step is freed by its end (numba's allocation counts),

@@ -330,7 +330,7 @@ def test_gymnasium_and_sb3_env_checkers(mode: str, classical: bool) -> None:
     sb3_check(HeaveCompEnv(residual_mode=mode, classical=classical), warn=True)
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=7)
 def test_sb3_subprocess_vec_env_with_default_start_method() -> None:
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv

@@ -69,6 +69,7 @@ def test_every_kind_has_two_valid_levels() -> None:
     assert len(made) == 2 * len(KINDS)
 
 
+@pytest.mark.slow(seconds=10)
 def test_every_level_keeps_observations_and_rewards_finite() -> None:
     """All levels side by side in one batch, random residuals, the faults from 0.5 s: every
     step's observation and reward is finite, or its episode ends with the failure info."""
@@ -88,6 +89,7 @@ def test_every_level_keeps_observations_and_rewards_finite() -> None:
             batch.reset_env(i, rng, {"wave_seed": i, "faults": [specs[i]]})
 
 
+@pytest.mark.slow(seconds=25)
 def test_the_faults_command_writes_its_matrix_and_resumes(tmp_path) -> None:
     out = tmp_path / "faults"
     command = [sys.executable, "-c", "from heave_gym.cli import main; raise SystemExit(main())",

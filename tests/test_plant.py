@@ -94,6 +94,7 @@ def test_energy_conserved_with_valves_closed_and_no_friction():
     assert coarse > 100 * drift
 
 
+@pytest.mark.slow(seconds=20)
 def test_adaptive_steps_do_not_depend_on_how_the_ticks_are_called():
     """The adaptive stepper carries its next step and its end derivative from call to call:
     1000 ticks in calls of 1, 7 and 100 ticks give the same states bit for bit."""
@@ -123,6 +124,7 @@ def test_a_state_written_between_calls_is_not_stepped_with_the_old_derivative():
     assert np.array_equal(rollout(used, base, cmds), rollout(fresh, base, cmds))
 
 
+@pytest.mark.slow(seconds=12)
 def test_fixed_stepping_takes_dt_phys_steps_and_refuses_an_unstable_one():
     """``sim.stepping: fixed`` takes dt_ctrl/dt_phys steps a tick, none rejected or cut; a
     fixed step beyond the fastest mode's stability limit is refused, naming the key."""

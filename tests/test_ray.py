@@ -20,7 +20,8 @@ from heave_gym.results import Run
 ray = pytest.importorskip("ray")
 psutil = pytest.importorskip("psutil")
 
-pytestmark = pytest.mark.slow
+#: one two-node cluster per worker that runs these tests: the suite keeps them in one worker
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("ray-cluster")]
 
 DURATION = 8.0  # 3 s after the ramp-in
 RUNS = [Run("default", "moderate", c, s) for c in ("classical", "passive") for s in range(12)]
@@ -60,6 +61,7 @@ def cluster():
     nodes.shutdown()
 
 
+@pytest.mark.slow(seconds=180)
 def test_two_nodes_give_the_local_files_compile_once_and_survive_a_killed_worker(
     cluster, tmp_path: Path
 ) -> None:
@@ -109,6 +111,7 @@ def run_in(folder: Path, monkeypatch, argv: list[str]) -> dict[str, bytes]:
     return files(folder / "out")
 
 
+@pytest.mark.slow(seconds=40)
 def test_the_commands_take_executor_ray(cluster, tmp_path: Path, monkeypatch, capsys) -> None:
     args = ["benchmark", "--seeds", "2", "--duration", "7", "--controllers", "classical"]
     local = run_in(tmp_path / "a", monkeypatch, [*args, "--workers", "1"])
@@ -122,6 +125,7 @@ def test_the_commands_take_executor_ray(cluster, tmp_path: Path, monkeypatch, ca
     assert run_in(tmp_path / "d", monkeypatch, [*ops, "--executor", "ray"]) == local
 
 
+@pytest.mark.slow(seconds=20)
 def test_a_local_ray_is_started_and_stopped_for_a_command(
     cluster, tmp_path: Path, monkeypatch
 ) -> None:
@@ -139,6 +143,7 @@ def test_address_without_ray_is_refused(tmp_path: Path, capsys) -> None:
     assert "--address" in capsys.readouterr().err
 
 
+@pytest.mark.slow(seconds=10)
 def test_a_worker_with_another_heave_gym_refuses_to_run(cluster, tmp_path: Path,
                                                          monkeypatch) -> None:  # fmt: skip
     """Ray workers import the package from the driver's working folder when it has one: an

@@ -56,8 +56,6 @@ SMALL = {
     "heave-gym faults --kinds": "--seeds 1 --duration 8 --onset 6 --fault-duration 1",
     "heave-gym sweep agents/campaigns/residual.yaml --list": "",
     "python scripts/bench_cluster.py": "--repeats 1 --seeds 1 --duration 6 --hs 2 --t1 6,8",
-    "heave-gym sensitivity": "--trajectories 1 --sobol-factors 2 --sobol-samples 2 --seeds 1 "
-    "--duration 8",
     "heave-gym robustness": "--samples 3 --seeds 1 --duration 8",
 }
 
@@ -105,6 +103,9 @@ NOT_RUN = {
     "of training",
     "heave-gym sweep agents/campaigns/residual.yaml": "30 trainings, 8 h on 2 CPUs; "
     "tests/test_campaign.py runs small campaigns",
+    "heave-gym benchmark --executor ray": "tests/test_ray.py runs it small (a Ray started and "
+    "stopped for the command, beside a running cluster) and compares its files with the "
+    "local executor's",
     "ray start --head --port 6379": "starts a Ray node that outlives the command; "
     "tests/test_ray.py starts a two-node cluster",
     "ray start --address HEAD:6379": "needs a head node at HEAD",
@@ -116,6 +117,8 @@ NOT_RUN = {
         "needs a cluster at HEAD"
     ),
     "ray stop": "stops every Ray node of the machine, another test's included",
+    "heave-gym sensitivity": "tests/test_sensitivity.py runs it as typed with the small "
+    "options used here (a fresh process, progress bars on), and resumes it",
     "heave-gym sensitivity --out baselines/results/sensitivity": "25 min on 2 CPUs; "
     "tests/test_sensitivity.py runs a small study through the same command and resumes it",
     "heave-gym robustness --out baselines/results/robustness/plausible": "2 min; "
@@ -236,14 +239,22 @@ def _run_checked(command: str, copy: Path) -> None:
     assert "Traceback" not in result.stderr, f"{command}\n{result.stderr[-3000:]}"
 
 
-#: README commands that take a minute or more besides the regenerations (run first)
-LONG = {"python scripts/bench_cluster.py", "python scripts/tune_controller.py --calibrate-ff"}
+#: README commands that take longer than most, about how many seconds in the suite (the
+#: suite starts them first: tests/conftest.py), besides the regenerations (10 s each)
+LONG = {"python scripts/bench_cluster.py": 35, "python scripts/bench_plant.py": 17,
+        "python scripts/tune_controller.py --calibrate-ff": 12}  # fmt: skip
+
+
+def _seconds(command: str) -> float | None:
+    if command in LONG:
+        return LONG[command]
+    return 25 if command in NEEDS else 10 if command in REGENERATE else None
 
 
 @pytest.mark.parametrize(
     "command",
     [
-        pytest.param(c, marks=pytest.mark.slow) if c in REGENERATE | LONG or c in NEEDS else c
+        c if _seconds(c) is None else pytest.param(c, marks=pytest.mark.slow(seconds=_seconds(c)))
         for c in _to_run()
     ],
 )
@@ -258,6 +269,7 @@ def test_every_readme_command_runs_and_leaves_the_checkout_clean(command: str, c
     assert status == "", f"{command} changed committed files:\n{status}"
 
 
+@pytest.mark.slow(seconds=28)
 def test_every_readme_snippet_runs(copy: Path) -> None:
     files = []
     for block in _blocks("yaml"):

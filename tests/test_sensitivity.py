@@ -266,6 +266,7 @@ def test_runs_on_drawn_plants_batch_across_cells_and_resume(tmp_path: Path) -> N
     assert nominal[runs[0].key]["digest"] != together[runs[0].key]["digest"]
 
 
+@pytest.mark.slow(seconds=25)
 def test_the_sensitivity_command_runs_a_small_study_and_resumes(tmp_path: Path) -> None:
     """As a user types it (progress bars on), at a tiny resolution; the second time every
     run is found on disk and the files come back byte for byte."""

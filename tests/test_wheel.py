@@ -33,7 +33,8 @@ def _ok(result: subprocess.CompletedProcess) -> str:
     return result.stdout + result.stderr
 
 
-@pytest.mark.slow
+@pytest.mark.slow(seconds=110)
+@pytest.mark.cold_cache
 def test_wheel_in_a_fresh_venv(tmp_path: Path) -> None:
     env = {k: v for k, v in os.environ.items() if k not in ("VIRTUAL_ENV", "PYTHONPATH")}
     wheels, venv, work = tmp_path / "dist", tmp_path / "venv", tmp_path / "work"
