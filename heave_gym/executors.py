@@ -32,8 +32,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-__all__ = ["Local", "RayTasks", "TaskStats", "check_address", "compile_lock", "materialize",
-           "shipped"]
+__all__ = ["Local", "RayTasks", "TaskStats", "check_address", "compile_lock", "compile_once",
+           "materialize", "shipped"]
 
 #: tries of a Ray task whose worker process died (killed, out of memory, node lost); an
 #: exception raised by the task itself is not retried (it would raise again)
@@ -195,7 +195,7 @@ def _ray_task(stamp: str, fn: Callable[..., Any], *args: Any) -> tuple[Any, Task
     import ray
 
     import heave_gym
-    from heave_gym._jit import kernels_cached, package_stamp, quiet_compile_notice
+    from heave_gym._jit import package_stamp, quiet_compile_notice
 
     if package_stamp() != stamp:
         raise RuntimeError(f"the heave-gym of this Ray worker ({Path(heave_gym.__file__).parent}"
@@ -204,15 +204,29 @@ def _ray_task(stamp: str, fn: Callable[..., Any], *args: Any) -> tuple[Any, Task
     numba.set_num_threads(1)
     quiet_compile_notice()
     start = time.perf_counter()
-    compiled = 0.0
-    if not kernels_cached():
-        with compile_lock():
-            if not kernels_cached():
-                warm_kernels()
-                compiled = time.perf_counter() - start
+    compiled = compile_once()
     result = fn(*args)
     node = ray.get_runtime_context().get_node_id()
     return result, TaskStats(node, os.getpid(), time.perf_counter() - start, compiled)
+
+
+def compile_once(faults: bool = False) -> float:
+    """:func:`warm_kernels` under :func:`compile_lock` unless the cache holds the kernels: of
+    the processes of a machine that start at once, one compiles while the others wait and
+    then load what it wrote. Returns the seconds this process spent compiling (0.0: none)."""
+    from heave_gym._jit import kernels_cached
+
+    def cached() -> bool:
+        return kernels_cached() and (not faults or kernels_cached(hooks=True))
+
+    if cached():
+        return 0.0
+    start = time.perf_counter()
+    with compile_lock():
+        if cached():
+            return 0.0
+        warm_kernels(faults)
+        return time.perf_counter() - start
 
 
 def warm_kernels(faults: bool = False) -> None:

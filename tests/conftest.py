@@ -20,7 +20,7 @@ numbers do not depend on it (the threads' work is the same; only how they wait c
 
 The workers share the checkout's numba cache: before its first test that uses it, a worker
 compiles the closed loop's entry points (and their versions with the fault hooks) unless
-they are cached, under the lock Ray's workers take (:func:`heave_gym.executors.compile_lock`),
+they are cached, as Ray's workers do (:func:`heave_gym.executors.compile_once`),
 so that the first compiles them while the others wait and then load them; otherwise each
 worker, and the processes its first tests start, compiled the same kernels at once. Tests
 marked ``cold_cache`` compile into caches of their own (``tests/test_cache.py``,
@@ -94,16 +94,9 @@ def _kernels(request: pytest.FixtureRequest) -> None:
 
 @pytest.fixture(scope="session")
 def _kernels_compiled_once() -> None:
-    from heave_gym._jit import kernels_cached
-    from heave_gym.executors import compile_lock, warm_kernels
+    from heave_gym.executors import compile_once
 
-    def cached() -> bool:
-        return kernels_cached() and kernels_cached(hooks=True)
-
-    if not cached():
-        with compile_lock():
-            if not cached():
-                warm_kernels(faults=True)
+    compile_once(faults=True)
 
 
 def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
