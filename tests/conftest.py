@@ -18,6 +18,11 @@ numba's parallel kernels (its ``omp`` layer) otherwise spin between parallel reg
 more workers than CPUs the spinning threads take the CPUs from the ones that have work. The
 numbers do not depend on it (the threads' work is the same; only how they wait changes).
 
+The suite's processes write Python's bytecode caches (``__pycache__``, ignored by git, where
+numba's caches are too), even where ``PYTHONDONTWRITEBYTECODE`` is set: about two hundred
+processes import the package (the README's commands, their sweep workers, the Ray workers,
+the trainings), and each would compile its modules from source again.
+
 The workers share the checkout's numba cache: before its first test that uses it, a worker
 compiles the closed loop's entry points (and their versions with the fault hooks) unless
 they are cached, as Ray's workers do (:func:`heave_gym.executors.compile_once`),
@@ -30,10 +35,13 @@ marked ``cold_cache`` compile into caches of their own (``tests/test_cache.py``,
 from __future__ import annotations
 
 import os
+import sys
 
 import pytest
 
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before torch or numba loads OpenMP
+os.environ.pop("PYTHONDONTWRITEBYTECODE", None)  # for the workers and what they start
+sys.dont_write_bytecode = False
 
 
 def _seconds(item: pytest.Item) -> float:

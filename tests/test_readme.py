@@ -129,8 +129,8 @@ NOT_RUN = {
 
 #: the quick start installs: CI's own install runs the second, the wheel test the first
 QUICK_START = (
-    "python3 -m venv .venv && .venv/bin/pip install -c constraints.txt -e \".[dev]\" && "
-    ".venv/bin/python -m pytest -q"
+    "python3 -m venv .venv && .venv/bin/pip install --no-compile -c constraints.txt "
+    "-e \".[dev]\" && .venv/bin/python -m pytest -q"
 )
 
 
@@ -195,7 +195,7 @@ def _run(command: str, cwd: Path) -> subprocess.CompletedProcess:
 def test_the_quick_start_is_what_ci_runs() -> None:
     assert QUICK_START in _commands()
     ci = (ROOT / ".ci" / "run").read_text()
-    assert 'pip install -q -c constraints.txt -e ".[dev]"' in ci
+    assert 'pip install -q --no-compile -c constraints.txt -e ".[dev]"' in ci
     assert "python -m pytest -q" in ci
 
 

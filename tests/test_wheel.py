@@ -44,7 +44,8 @@ def test_wheel_in_a_fresh_venv(tmp_path: Path) -> None:
     (wheel,) = wheels.glob("heave_gym-*.whl")
     _ok(_run([sys.executable, "-m", "venv", str(venv)], tmp_path, env))
     env["PATH"] = f"{venv / 'bin'}{os.pathsep}{env['PATH']}"
-    pip = [str(venv / "bin" / "python"), "-m", "pip", "install", "-q"]
+    # --no-compile: the modules it runs are byte-compiled as they are imported (tests/conftest.py)
+    pip = [str(venv / "bin" / "python"), "-m", "pip", "install", "-q", "--no-compile"]
     _ok(_run([*pip, str(wheel), f"gymnasium=={LOWEST_GYMNASIUM}"], work, env))
 
     where = _ok(_run(["python", "-c", "import gymnasium, heave_gym; print(heave_gym.__file__, "
