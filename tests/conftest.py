@@ -23,13 +23,13 @@ numba's caches are too), even where ``PYTHONDONTWRITEBYTECODE`` is set: about tw
 processes import the package (the README's commands, their sweep workers, the Ray workers,
 the trainings), and each would compile its modules from source again.
 
-The workers share the checkout's numba cache: before its first test that uses it, a worker
-compiles the closed loop's entry points (and their versions with the fault hooks) unless
-they are cached, as Ray's workers do (:func:`heave_gym.executors.compile_once`),
-so that the first compiles them while the others wait and then load them; otherwise each
-worker, and the processes its first tests start, compiled the same kernels at once. Tests
-marked ``cold_cache`` compile into caches of their own (``tests/test_cache.py``,
-``tests/test_wheel.py``) and start without waiting.
+The workers share the checkout's numba cache: before its first test (any test but those
+marked ``cold_cache``, which use caches of their own), a worker compiles the closed loop's
+entry points (and their versions with the fault hooks) unless they are cached, as Ray's
+workers do (:func:`heave_gym.executors.compile_once`), so that the first compiles them while
+the others wait and then load them; otherwise each worker, and the processes its first tests
+start, compiled the same kernels at once. The ``cold_cache`` tests (``tests/test_cache.py``,
+``tests/test_wheel.py``) start without waiting.
 """
 
 from __future__ import annotations

@@ -128,6 +128,8 @@ def test_a_campaign_is_interrupted_resumes_summarises_and_is_kept(
         rows = curve_of(max(trial_dir.glob("checkpoint_*")))
         steps = [r[0] for r in rows]
         assert steps == sorted(set(steps)) and steps[-1] >= 600, steps
+        # a validation at the first step (2 environments) and every 200 steps after
+        assert steps == list(range(2, 800, 200)), steps
         spanning += rows[0][2] < stopped < rows[-1][2]
     assert len(trial_dirs) == 2 and spanning >= len(interrupted)
     best = min(summary["trials"], key=lambda r: r["heldout_mm"])
